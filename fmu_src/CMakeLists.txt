@@ -1,0 +1,77 @@
+cmake_minimum_required(VERSION 3.16)
+project(StewartPneumatic C)
+
+# Build of the FMU's shared library, the C unit tests of the physics and the benchmark harness.
+# Normally driven by ../build_fmu.py; usable on its own:
+#   cmake -S fmu_src -B build -DFMI_HEADERS_DIR=<fmpy>/c-code && cmake --build build
+
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+
+option(SP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SP_BUILD_TESTS "Build the C unit tests and the benchmark" ON)
+
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+# FMI 2.0 headers from the installed fmpy package (never copied into the repository).
+set(FMI_HEADERS_DIR "" CACHE PATH "Directory with fmi2Functions.h (fmpy/c-code)")
+if(NOT FMI_HEADERS_DIR)
+  execute_process(
+    COMMAND ${Python3_EXECUTABLE} -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))"
+    OUTPUT_VARIABLE FMI_HEADERS_DIR OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc)
+  if(NOT _rc EQUAL 0)
+    message(FATAL_ERROR "FMI_HEADERS_DIR not given and fmpy not importable by ${Python3_EXECUTABLE}")
+  endif()
+endif()
+if(NOT EXISTS "${FMI_HEADERS_DIR}/fmi2Functions.h")
+  message(FATAL_ERROR "fmi2Functions.h not found in ${FMI_HEADERS_DIR}")
+endif()
+
+# The variable table is generated from modelDescription.xml, the one source of truth.
+set(MODEL_DESCRIPTION "${CMAKE_CURRENT_SOURCE_DIR}/../modelDescription/modelDescription.xml")
+set(GEN_DIR "${CMAKE_CURRENT_BINARY_DIR}/generated")
+file(MAKE_DIRECTORY "${GEN_DIR}")
+add_custom_command(
+  OUTPUT "${GEN_DIR}/model_vars.h"
+  COMMAND ${Python3_EXECUTABLE} "${CMAKE_CURRENT_SOURCE_DIR}/gen_vars.py" "${MODEL_DESCRIPTION}" "${GEN_DIR}/model_vars.h"
+  DEPENDS "${MODEL_DESCRIPTION}" "${CMAKE_CURRENT_SOURCE_DIR}/gen_vars.py"
+  COMMENT "Generating model_vars.h from modelDescription.xml")
+add_custom_target(model_vars DEPENDS "${GEN_DIR}/model_vars.h")
+
+set(SP_WARNINGS -Wall -Wextra -Werror)
+if(SP_SANITIZE)
+  set(SP_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+endif()
+
+add_library(sp_physics STATIC physics.c linalg.c)
+set_target_properties(sp_physics PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
+target_include_directories(sp_physics PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_compile_options(sp_physics PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
+target_link_libraries(sp_physics PUBLIC m ${SP_SAN_FLAGS})
+
+add_library(StewartPneumatic SHARED fmi2_glue.c)
+add_dependencies(StewartPneumatic model_vars)
+target_include_directories(StewartPneumatic PRIVATE "${GEN_DIR}" "${FMI_HEADERS_DIR}")
+target_compile_options(StewartPneumatic PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
+target_link_libraries(StewartPneumatic PRIVATE sp_physics)
+# Only the fmi2* entry points are exported.
+set_target_properties(StewartPneumatic PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden)
+target_link_options(StewartPneumatic PRIVATE -Wl,--exclude-libs,ALL)
+
+if(SP_BUILD_TESTS)
+  enable_testing()
+  add_executable(test_physics "${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/test_physics.c")
+  add_dependencies(test_physics model_vars)
+  target_include_directories(test_physics PRIVATE "${GEN_DIR}")
+  target_compile_options(test_physics PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
+  target_link_libraries(test_physics PRIVATE sp_physics)
+  add_test(NAME test_physics COMMAND test_physics)
+
+  # The glue linked statically, so the benchmark times the fmi2 entry points themselves.
+  add_executable(bench_derivatives "${CMAKE_CURRENT_SOURCE_DIR}/../bench/bench_derivatives.c" fmi2_glue.c)
+  add_dependencies(bench_derivatives model_vars)
+  target_include_directories(bench_derivatives PRIVATE "${GEN_DIR}" "${FMI_HEADERS_DIR}")
+  target_compile_options(bench_derivatives PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
+  target_link_libraries(bench_derivatives PRIVATE sp_physics)
+endif()

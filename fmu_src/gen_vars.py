@@ -1,0 +1,144 @@
+#!/usr/bin/env python3
+"""Generate the C variable table (model_vars.h) from modelDescription.xml.
+
+modelDescription.xml is the one source of truth for value references, names, start values and
+nominals. This script maps every variable name to its place in the physics structs
+(fmu_src/physics.h) by a fixed naming rule and writes a table the FMI glue uses for get/set. It
+fails (non-zero exit) when the XML and the model disagree: an unknown name, a state out of the
+required order, a derivative that points at the wrong state, duplicate value references. The
+generated header also carries compile-time checks that every field of SP_Params, SP_Inputs and
+SP_Outputs has exactly one variable (offsetof into a struct member that does not exist fails to
+compile; a struct member without a variable fails the size checks).
+
+Usage: gen_vars.py modelDescription.xml out/model_vars.h
+"""
+import re
+import sys
+import xml.etree.ElementTree as ET
+
+STATES = ["p_d", "x_pos", "x_pos_dot", "d", "d_dot"]
+POSE = ["x", "y", "z", "alpha", "beta", "gamma"]
+LEG_OUTPUTS = ["F", "p_p", "p_n", "theta_A", "theta_B"]
+
+
+def fail(msg):
+    sys.exit(f"gen_vars.py: {msg}")
+
+
+def c_double(x):
+    return repr(float(x))
+
+
+def classify(name, causality):
+    """Return (kind, C expression for the position) of a variable name."""
+    m = re.fullmatch(r"der\(leg\[(\d)\]\.(\w+)\)", name)
+    if m and m.group(2) in STATES:
+        return "SP_VK_DERIV", f"SP_IDX({int(m.group(1)) - 1}, {STATES.index(m.group(2))})"
+    m = re.fullmatch(r"leg\[(\d)\]\.(\w+)", name)
+    if m and m.group(2) in STATES:
+        return "SP_VK_STATE", f"SP_IDX({int(m.group(1)) - 1}, {STATES.index(m.group(2))})"
+    if m and m.group(2) in LEG_OUTPUTS and causality == "output":
+        return "SP_VK_OUTPUT", f"offsetof(SP_Outputs, {m.group(2)}[{int(m.group(1)) - 1}])"
+    if causality == "input":
+        m = re.fullmatch(r"(u|F_ext|M_ext)\[(\d)\]", name)
+        if not m:
+            fail(f"input {name} has no place in SP_Inputs")
+        return "SP_VK_INPUT", f"offsetof(SP_Inputs, {m.group(1)}[{int(m.group(2)) - 1}])"
+    if causality == "output":
+        m = re.fullmatch(r"pose\.(\w+)", name)
+        if m and m.group(1) in POSE:
+            return "SP_VK_OUTPUT", f"offsetof(SP_Outputs, pose[{POSE.index(m.group(1))}])"
+        m = re.fullmatch(r"(vel|omega)\[(\d)\]", name)
+        if m:
+            return "SP_VK_OUTPUT", f"offsetof(SP_Outputs, {m.group(1)}[{int(m.group(2)) - 1}])"
+        fail(f"output {name} has no place in SP_Outputs")
+    if causality == "parameter":
+        m = re.fullmatch(r"pose0\.(\w+)", name)
+        if m and m.group(1) in POSE:
+            return "SP_VK_PARAM", f"offsetof(SP_Params, pose0[{POSE.index(m.group(1))}])"
+        m = re.fullmatch(r"(\w+)\[(\d)\]", name)
+        if m:
+            return "SP_VK_PARAM", f"offsetof(SP_Params, {m.group(1)}[{int(m.group(2)) - 1}])"
+        if re.fullmatch(r"\w+", name):
+            return "SP_VK_PARAM", f"offsetof(SP_Params, {name})"
+    fail(f"variable {name} (causality {causality}) has no place in the model")
+
+
+def main(xml_path, out_path):
+    root = ET.parse(xml_path).getroot()
+    guid = root.get("guid")
+    rows, vrs, counts = [], set(), {}
+    state_index_of_var = {}
+    svs = root.find("ModelVariables").findall("ScalarVariable")
+    for index, sv in enumerate(svs, start=1):
+        name, vr = sv.get("name"), int(sv.get("valueReference"))
+        causality = sv.get("causality", "local")
+        real = sv.find("Real")
+        if real is None:
+            fail(f"{name}: only Real variables are supported by this generator")
+        if vr in vrs:
+            fail(f"duplicate value reference {vr} ({name})")
+        vrs.add(vr)
+        kind, pos = classify(name, causality)
+        counts[kind] = counts.get(kind, 0) + 1
+        start = real.get("start")
+        nominal = real.get("nominal", "1.0")
+        if kind in ("SP_VK_PARAM", "SP_VK_INPUT") and start is None:
+            fail(f"{name} needs a start value")
+        if kind == "SP_VK_STATE":
+            state_index_of_var[index] = pos
+        if kind == "SP_VK_DERIV":
+            target = real.get("derivative")
+            if target is None or state_index_of_var.get(int(target)) != pos:
+                fail(f"{name}: derivative attribute does not point at its state")
+        rows.append((vr, kind, pos, name, start or "0.0", nominal, causality, sv.get("variability")))
+
+    # The state vector is the order of ModelStructure/Derivatives; it must be SP_IDX order.
+    ders = root.find("ModelStructure").find("Derivatives").findall("Unknown")
+    if len(ders) != 30:
+        fail(f"expected 30 derivatives, found {len(ders)}")
+    for k, u in enumerate(ders):
+        sv = svs[int(u.get("index")) - 1]
+        want = f"der(leg[{k // 5 + 1}].{STATES[k % 5]})"
+        if sv.get("name") != want:
+            fail(f"state {k} must be {want}, found {sv.get('name')}")
+    nominals = {}
+    for vr, kind, pos, name, start, nominal, _, _ in rows:
+        if kind == "SP_VK_STATE":
+            m = re.fullmatch(r"leg\[(\d)\]\.(\w+)", name)
+            nominals[5 * (int(m.group(1)) - 1) + STATES.index(m.group(2))] = nominal
+
+    rows.sort()
+    out = []
+    w = out.append
+    w("/* Generated from modelDescription.xml by fmu_src/gen_vars.py. Do not edit. */")
+    w("#ifndef SP_MODEL_VARS_H\n#define SP_MODEL_VARS_H\n")
+    w("#include <stddef.h>\n\n#include \"physics.h\"\n")
+    w(f'#define SP_MODEL_GUID "{guid}"')
+    w(f"#define SP_NUMBER_OF_VARIABLES {len(rows)}\n")
+    w("typedef enum { SP_VK_PARAM, SP_VK_INPUT, SP_VK_STATE, SP_VK_DERIV, SP_VK_OUTPUT } SP_VarKind;\n")
+    w("/* pos: byte offset into SP_Params / SP_Inputs / SP_Outputs, or the state index. */")
+    w("typedef struct {\n    unsigned vr;\n    SP_VarKind kind;\n    size_t pos;\n    const char *name;\n"
+      "    double start;\n} SP_Var;\n")
+    w("/* Sorted by value reference. */")
+    w("static const SP_Var SP_VARS[SP_NUMBER_OF_VARIABLES] = {")
+    for vr, kind, pos, name, start, _, _, _ in rows:
+        w(f'    {{{vr}u, {kind}, {pos}, "{name}", {c_double(start)}}},')
+    w("};\n")
+    w("static const double SP_STATE_NOMINALS[SP_NSTATES] = {")
+    w("    " + ", ".join(c_double(nominals[k]) for k in range(30)))
+    w("};\n")
+    checks = [("SP_Params", "SP_VK_PARAM"), ("SP_Inputs", "SP_VK_INPUT"), ("SP_Outputs", "SP_VK_OUTPUT")]
+    for struct, kind in checks:
+        w(f"/* every field of {struct} is a variable of modelDescription.xml */")
+        w(f"typedef char sp_check_{struct}[(sizeof({struct}) == {counts.get(kind, 0)} * sizeof(double)) ? 1 : -1];")
+    w(f"typedef char sp_check_states[({counts.get('SP_VK_STATE', 0)} == SP_NSTATES) ? 1 : -1];")
+    w("\n#endif")
+    with open(out_path, "w") as f:
+        f.write("\n".join(out) + "\n")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 3:
+        sys.exit(__doc__)
+    main(sys.argv[1], sys.argv[2])

@@ -1,0 +1,66 @@
+#include "linalg.h"
+
+#include <math.h>
+
+int sp_lu6(double A[6][6], int piv[6], double rel_tol) {
+    double amax = 0.0;
+    for (int r = 0; r < 6; r++)
+        for (int c = 0; c < 6; c++)
+            if (fabs(A[r][c]) > amax) amax = fabs(A[r][c]);
+    if (!(amax > 0.0) || !isfinite(amax)) return -1;
+    for (int k = 0; k < 6; k++) {
+        int p = k;
+        for (int r = k + 1; r < 6; r++)
+            if (fabs(A[r][k]) > fabs(A[p][k])) p = r;
+        piv[k] = p;
+        if (!(fabs(A[p][k]) > rel_tol * amax)) return -1;
+        if (p != k)
+            for (int c = 0; c < 6; c++) {
+                double t = A[k][c];
+                A[k][c] = A[p][c];
+                A[p][c] = t;
+            }
+        for (int r = k + 1; r < 6; r++) {
+            double f = A[r][k] / A[k][k];
+            A[r][k] = f;
+            for (int c = k + 1; c < 6; c++) A[r][c] -= f * A[k][c];
+        }
+    }
+    return 0;
+}
+
+void sp_lu6_solve(const double LU[6][6], const int piv[6], double b[6]) {
+    for (int k = 0; k < 6; k++) {
+        int p = piv[k];
+        if (p != k) {
+            double t = b[k];
+            b[k] = b[p];
+            b[p] = t;
+        }
+    }
+    for (int r = 1; r < 6; r++)
+        for (int c = 0; c < r; c++) b[r] -= LU[r][c] * b[c];
+    for (int r = 5; r >= 0; r--) {
+        for (int c = r + 1; c < 6; c++) b[r] -= LU[r][c] * b[c];
+        b[r] /= LU[r][r];
+    }
+}
+
+void sp_cross(const double a[3], const double b[3], double out[3]) {
+    double x = a[1] * b[2] - a[2] * b[1];
+    double y = a[2] * b[0] - a[0] * b[2];
+    double z = a[0] * b[1] - a[1] * b[0];
+    out[0] = x;
+    out[1] = y;
+    out[2] = z;
+}
+
+double sp_dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+void sp_matvec3(const double M[3][3], const double v[3], double out[3]) {
+    double r[3];
+    for (int i = 0; i < 3; i++) r[i] = M[i][0] * v[0] + M[i][1] * v[1] + M[i][2] * v[2];
+    out[0] = r[0];
+    out[1] = r[1];
+    out[2] = r[2];
+}

@@ -1,0 +1,430 @@
+/* Physics of the electro-pneumatic Stewart platform (docs/model.md). No FMI types here. */
+#include "physics.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "linalg.h"
+
+#define PI 3.14159265358979323846
+
+static void set_msg(SP_Msg *msg, const char *fmt, ...) SP_PRINTF(2, 3);
+
+static void set_msg(SP_Msg *msg, const char *fmt, ...) {
+    if (!msg) return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg->text, sizeof msg->text, fmt, ap);
+    va_end(ap);
+}
+
+static const char *const STATE_NAMES[5] = {"p_d", "x_pos", "x_pos_dot", "d", "d_dot"};
+
+/* ---- parameters ------------------------------------------------------------------------- */
+
+SP_Status sp_check_params(const SP_Params *P, SP_Msg *msg) {
+    /* Every field must be finite. */
+    const double *v = (const double *)P;
+    for (size_t k = 0; k < sizeof(SP_Params) / sizeof(double); k++)
+        if (!isfinite(v[k])) {
+            set_msg(msg, "a parameter is not finite (field %u of the parameter set)", (unsigned)k);
+            return SP_BAD_PARAM;
+        }
+#define REQUIRE(cond, name, why)                                                                 \
+    do {                                                                                         \
+        if (!(cond)) {                                                                           \
+            set_msg(msg, "invalid parameter %s: %s", name, why);                                 \
+            return SP_BAD_PARAM;                                                                 \
+        }                                                                                        \
+    } while (0)
+    REQUIRE(P->r_A > 0, "r_A", "the base radius must be > 0");
+    REQUIRE(P->r_B > 0, "r_B", "the platform radius must be > 0");
+    REQUIRE(P->theta_A > 0 && P->theta_A < 2 * PI / 3, "theta_A",
+            "the joint-pair separation must lie in (0, 2*pi/3) rad");
+    REQUIRE(P->theta_B > 0 && P->theta_B < 2 * PI / 3, "theta_B",
+            "the joint-pair separation must lie in (0, 2*pi/3) rad");
+    REQUIRE(P->m > 0, "m", "the platform mass must be > 0");
+    REQUIRE(P->I_xx > 0, "I_xx", "moments of inertia must be > 0");
+    REQUIRE(P->I_yy > 0, "I_yy", "moments of inertia must be > 0");
+    REQUIRE(P->I_zz > 0, "I_zz", "moments of inertia must be > 0");
+    REQUIRE(P->I_xx + P->I_yy >= P->I_zz && P->I_yy + P->I_zz >= P->I_xx &&
+                P->I_zz + P->I_xx >= P->I_yy,
+            "I_xx", "principal moments of inertia must satisfy the triangle inequality");
+    REQUIRE(P->g >= 0, "g", "the gravitational acceleration must be >= 0");
+    REQUIRE(P->A_pn > 0, "A_pn", "the piston area must be > 0");
+    REQUIRE(P->M_p > 0, "M_p", "the piston mass must be > 0");
+    REQUIRE(P->d_min > 0, "d_min", "the minimum leg length must be > 0");
+    REQUIRE(P->d_max > P->d_min, "d_max", "d_max must be greater than d_min");
+    REQUIRE(P->V_0p > 0, "V_0p", "the dead volume must be > 0");
+    REQUIRE(P->V_0n > 0, "V_0n", "the dead volume must be > 0");
+    REQUIRE(P->p_m > 0, "p_m", "the mean chamber pressure must be > 0");
+    REQUIRE(P->gamma1 >= 1, "gamma1", "the ratio of specific heats must be >= 1");
+    REQUIRE(P->R_g > 0, "R_g", "the gas constant must be > 0");
+    REQUIRE(P->T_s > 0, "T_s", "the temperature must be > 0 K");
+    REQUIRE(P->k_v >= 0, "k_v", "the valve gain must be >= 0");
+    REQUIRE(P->u_max > 0, "u_max", "the valve saturation must be > 0");
+    REQUIRE(P->b >= 0, "b", "the viscous friction coefficient must be >= 0");
+    REQUIRE(P->F_c0 >= 0, "F_c0", "the Coulomb friction force must be >= 0");
+    REQUIRE(P->F_s0 >= P->F_c0, "F_s0", "the static friction force must be >= F_c0");
+    REQUIRE(P->v_s > 0, "v_s", "the Stribeck velocity must be > 0");
+    REQUIRE(P->v_eps > 0, "v_eps", "the friction regularisation velocity must be > 0");
+    REQUIRE(P->k_rod > 0, "k_rod", "the rod stiffness must be > 0");
+    REQUIRE(P->c_rod >= 0, "c_rod", "the rod damping must be >= 0");
+    REQUIRE(P->k_stop > 0, "k_stop", "the end-stop stiffness must be > 0");
+    REQUIRE(P->c_stop >= 0, "c_stop", "the end-stop damping must be >= 0");
+    REQUIRE(P->theta_A_max > 0 && P->theta_A_max <= PI, "theta_A_max", "must lie in (0, pi] rad");
+    REQUIRE(P->theta_B_max > 0 && P->theta_B_max <= PI, "theta_B_max", "must lie in (0, pi] rad");
+    REQUIRE(fabs(P->pose0[4]) < PI / 2, "pose0.beta",
+            "the pitch angle must lie in (-pi/2, pi/2) (Euler-angle singularity)");
+#undef REQUIRE
+    return SP_OK;
+}
+
+/* ---- kinematics ------------------------------------------------------------------------- */
+
+void sp_geometry(const SP_Params *P, SP_Geometry *G) {
+    /* eqs. 2-8: i = 1..6, odd legs at i*pi/3 - theta/2, even legs theta further on. */
+    for (int i = 0; i < SP_NLEGS; i++) {
+        int n = i + 1;
+        double lam = (n % 2) ? n * PI / 3 - P->theta_A / 2 : (n - 1) * PI / 3 + P->theta_A / 2;
+        double phi = (n % 2) ? n * PI / 3 - P->theta_B / 2 : (n - 1) * PI / 3 + P->theta_B / 2;
+        G->a[i][0] = P->r_A * cos(lam);
+        G->a[i][1] = P->r_A * sin(lam);
+        G->a[i][2] = 0.0;
+        G->b[i][0] = P->r_B * cos(phi);
+        G->b[i][1] = P->r_B * sin(phi);
+        G->b[i][2] = 0.0;
+    }
+}
+
+void sp_rotation(double alpha, double beta, double gamma, double R[3][3]) {
+    /* eq. 15: R = Rz(alpha) Ry(beta) Rx(gamma) */
+    double ca = cos(alpha), sa = sin(alpha), cb = cos(beta), sb = sin(beta), cg = cos(gamma),
+           sg = sin(gamma);
+    R[0][0] = ca * cb;
+    R[0][1] = ca * sb * sg - sa * cg;
+    R[0][2] = ca * sb * cg + sa * sg;
+    R[1][0] = sa * cb;
+    R[1][1] = sa * sb * sg + ca * cg;
+    R[1][2] = sa * sb * cg - ca * sg;
+    R[2][0] = -sb;
+    R[2][1] = cb * sg;
+    R[2][2] = cb * cg;
+}
+
+void sp_ik(const SP_Geometry *G, const double pose[6], SP_Kin *K) {
+    sp_rotation(pose[3], pose[4], pose[5], K->R);
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double D[3];
+        sp_matvec3(K->R, G->b[i], K->Rb[i]);
+        for (int c = 0; c < 3; c++) D[c] = pose[c] + K->Rb[i][c] - G->a[i][c]; /* eq. 12 */
+        K->d[i] = sqrt(sp_dot(D, D));                                           /* eq. 13 */
+        for (int c = 0; c < 3; c++) K->s[i][c] = D[c] / K->d[i];                /* eq. 10 */
+        double m[3];
+        sp_cross(K->Rb[i], K->s[i], m); /* eq. 25 */
+        for (int c = 0; c < 3; c++) {
+            K->J[i][c] = K->s[i][c];
+            K->J[i][3 + c] = m[c];
+        }
+    }
+}
+
+/* omega = T_w [alpha_dot, beta_dot, gamma_dot] (docs/model.md section 3). */
+static void euler_rate_matrix(double alpha, double beta, double T[3][3]) {
+    double ca = cos(alpha), sa = sin(alpha), cb = cos(beta), sb = sin(beta);
+    T[0][0] = 0;
+    T[0][1] = -sa;
+    T[0][2] = ca * cb;
+    T[1][0] = 0;
+    T[1][1] = ca;
+    T[1][2] = sa * cb;
+    T[2][0] = 1;
+    T[2][1] = 0;
+    T[2][2] = -sb;
+}
+
+SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
+                double pose[6], SP_Kin *K, int *iterations, SP_Msg *msg) {
+    /* eq. 16 solved by Newton-Raphson on the leg lengths: q <- q - J_q^-1 (IK(q) - d). */
+    double q[6];
+    memcpy(q, guess, sizeof q);
+    double worst = 0.0;
+    int worst_leg = 0;
+    for (int it = 0; it <= SP_FK_MAXIT; it++) {
+        sp_ik(G, q, K);
+        double r[6];
+        worst = 0.0;
+        for (int i = 0; i < SP_NLEGS; i++) {
+            r[i] = K->d[i] - d[i];
+            if (!(fabs(r[i]) <= worst)) {
+                worst = fabs(r[i]);
+                worst_leg = i;
+            }
+        }
+        if (worst <= SP_FK_TOL) {
+            memcpy(pose, q, sizeof q);
+            if (iterations) *iterations = it;
+            return SP_OK;
+        }
+        if (it == SP_FK_MAXIT) break;
+        double Tw[3][3], Jq[6][6];
+        int piv[6];
+        euler_rate_matrix(q[3], q[4], Tw);
+        for (int i = 0; i < 6; i++) {
+            for (int c = 0; c < 3; c++) Jq[i][c] = K->J[i][c];
+            for (int c = 0; c < 3; c++)
+                Jq[i][3 + c] = K->J[i][3] * Tw[0][c] + K->J[i][4] * Tw[1][c] + K->J[i][5] * Tw[2][c];
+        }
+        if (sp_lu6(Jq, piv, 1e-12) != 0) {
+            set_msg(msg, "forward kinematics failed: singular Jacobian at pose (%g, %g, %g, %g, %g, %g)",
+                    q[0], q[1], q[2], q[3], q[4], q[5]);
+            return SP_SINGULAR;
+        }
+        sp_lu6_solve(Jq, piv, r);
+        for (int k = 0; k < 6; k++) q[k] -= r[k];
+        int finite = 1;
+        for (int k = 0; k < 6; k++) finite &= isfinite(q[k]);
+        if (!finite) break;
+    }
+    set_msg(msg,
+            "forward kinematics did not converge: leg lengths (%.6g, %.6g, %.6g, %.6g, %.6g, %.6g) m "
+            "are not reachable (largest residual %.3g m on leg %d)",
+            d[0], d[1], d[2], d[3], d[4], d[5], worst, worst_leg + 1);
+    return SP_FK_FAIL;
+}
+
+static double clamp1(double c) { return c > 1 ? 1 : (c < -1 ? -1 : c); }
+
+void sp_joint_angles(const SP_Kin *K, double theta_A[SP_NLEGS], double theta_B[SP_NLEGS]) {
+    /* eqs. 5, 9 with n_A = e_z of the base and n_B = e_z of the platform (docs/model.md s. 4). */
+    for (int i = 0; i < SP_NLEGS; i++) {
+        theta_A[i] = acos(clamp1(K->s[i][2]));
+        double nB = K->R[0][2] * K->s[i][0] + K->R[1][2] * K->s[i][1] + K->R[2][2] * K->s[i][2];
+        theta_B[i] = acos(clamp1(nB));
+    }
+}
+
+/* ---- legs ------------------------------------------------------------------------------- */
+
+double sp_friction_smooth(const SP_Params *P, double v) {
+    /* eqs. 48-52, regularised: b v + (F_c0 + (F_s0 - F_c0) exp(-(v/v_s)^2)) tanh(v/v_eps) */
+    double w = v / P->v_s;
+    return P->b * v + (P->F_c0 + (P->F_s0 - P->F_c0) * exp(-w * w)) * tanh(v / P->v_eps);
+}
+
+double sp_end_stop(const SP_Params *P, double x_pos, double x_pos_dot) {
+    double stroke = P->d_max - P->d_min;
+    if (x_pos < 0) {
+        double f = P->k_stop * (-x_pos) - P->c_stop * x_pos_dot;
+        return f > 0 ? f : 0.0;
+    }
+    if (x_pos > stroke) {
+        double f = P->k_stop * (x_pos - stroke) + P->c_stop * x_pos_dot;
+        return f > 0 ? -f : 0.0;
+    }
+    return 0.0;
+}
+
+/* ---- platform --------------------------------------------------------------------------- */
+
+/* Wrench of gravity and the external load at the reference point: W = [F; M], base frame. */
+static void load_wrench(const SP_Params *P, const SP_Inputs *in, const double R[3][3], double W[6],
+                        double r_c[3]) {
+    sp_matvec3(R, P->c_B, r_c);
+    double Fg[3] = {0.0, 0.0, -P->m * P->g}, Mg[3];
+    sp_cross(r_c, Fg, Mg);
+    for (int c = 0; c < 3; c++) {
+        W[c] = Fg[c] + in->F_ext[c];
+        W[3 + c] = Mg[c] + in->M_ext[c];
+    }
+}
+
+SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
+                           double x[SP_NSTATES], SP_FKCache *cache, SP_Msg *msg) {
+    /* docs/model.md section 10: at rest at pose0, static equilibrium with u = 0. */
+    SP_Kin K;
+    sp_ik(G, P->pose0, &K);
+    double W[6], r_c[3], JT[6][6], F[6];
+    int piv[6];
+    load_wrench(P, in, K.R, W, r_c);
+    for (int r = 0; r < 6; r++)
+        for (int c = 0; c < 6; c++) JT[r][c] = K.J[c][r];
+    if (sp_lu6(JT, piv, 1e-12) != 0) {
+        set_msg(msg, "pose0 is unreachable: the Jacobian is singular there");
+        return SP_UNREACHABLE;
+    }
+    for (int k = 0; k < 6; k++) F[k] = -W[k];
+    sp_lu6_solve(JT, piv, F); /* J^T F + W = 0 */
+    double stroke = P->d_max - P->d_min;
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double xp = K.d[i] - P->d_min + F[i] / P->k_rod;
+        if (!(xp >= 0.0 && xp <= stroke)) {
+            set_msg(msg,
+                    "pose0 is unreachable: leg %d needs length %.6g m (piston at %.6g m under a rod "
+                    "force of %.6g N), outside the stroke [%.6g, %.6g] m",
+                    i + 1, K.d[i], xp, F[i], P->d_min, P->d_max);
+            return SP_UNREACHABLE;
+        }
+        double p_d = F[i] / P->A_pn;
+        if (!(P->p_m + p_d / 2 > 0 && P->p_m - p_d / 2 > 0)) {
+            set_msg(msg,
+                    "pose0 is unreachable: leg %d needs a pressure difference of %.6g Pa to hold a rod "
+                    "force of %.6g N, beyond +-2 p_m = %.6g Pa",
+                    i + 1, p_d, F[i], 2 * P->p_m);
+            return SP_UNREACHABLE;
+        }
+        x[SP_IDX(i, SP_K_P_D)] = p_d;
+        x[SP_IDX(i, SP_K_X_POS)] = xp;
+        x[SP_IDX(i, SP_K_X_POS_DOT)] = 0.0;
+        x[SP_IDX(i, SP_K_D)] = K.d[i];
+        x[SP_IDX(i, SP_K_D_DOT)] = 0.0;
+    }
+    if (cache) {
+        memcpy(cache->pose, P->pose0, sizeof cache->pose);
+        cache->valid = 1;
+    }
+    return SP_OK;
+}
+
+SP_Status sp_eval(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
+                  const double x[SP_NSTATES], SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg) {
+    const double stroke = P->d_max - P->d_min;
+    double d[SP_NLEGS], d_dot[SP_NLEGS];
+    for (int i = 0; i < SP_NLEGS; i++) {
+        for (int k = 0; k < 5; k++)
+            if (!isfinite(x[SP_IDX(i, k)])) {
+                set_msg(msg, "state leg[%d].%s is not finite", i + 1, STATE_NAMES[k]);
+                return SP_DOMAIN;
+            }
+        d[i] = x[SP_IDX(i, SP_K_D)];
+        d_dot[i] = x[SP_IDX(i, SP_K_D_DOT)];
+        if (d[i] < P->d_min - SP_D_MARGIN * stroke || d[i] > P->d_max + SP_D_MARGIN * stroke) {
+            set_msg(msg, "leg[%d].d = %.6g m is outside the physical range [%.6g, %.6g] m", i + 1,
+                    d[i], P->d_min - SP_D_MARGIN * stroke, P->d_max + SP_D_MARGIN * stroke);
+            return SP_DOMAIN;
+        }
+    }
+
+    /* Pose by forward kinematics (eq. 16), warm-started from the last converged pose. */
+    SP_Kin K;
+    double pose[6];
+    SP_Status st = sp_fk(G, d, cache->valid ? cache->pose : P->pose0, pose, &K,
+                         &ev->fk_iterations, msg);
+    if (st != SP_OK) return st;
+    memcpy(cache->pose, pose, sizeof pose);
+    cache->valid = 1;
+
+    /* Twist from the leg rates: t = J^-1 d_dot (eq. 25). */
+    double LU[6][6], t[6];
+    int piv[6];
+    memcpy(LU, K.J, sizeof LU);
+    if (sp_lu6(LU, piv, 1e-12) != 0) {
+        set_msg(msg, "the Jacobian is singular at pose (%g, %g, %g, %g, %g, %g)", pose[0], pose[1],
+                pose[2], pose[3], pose[4], pose[5]);
+        return SP_SINGULAR;
+    }
+    memcpy(t, d_dot, sizeof t);
+    sp_lu6_solve(LU, piv, t);
+    const double *v = t, *w = t + 3;
+
+    /* Legs: pneumatics (eqs. 53-54, 60), rod force, friction (eqs. 48-52), piston (eq. 55). */
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double p_d = x[SP_IDX(i, SP_K_P_D)], xp = x[SP_IDX(i, SP_K_X_POS)],
+               xpd = x[SP_IDX(i, SP_K_X_POS_DOT)];
+        double p_p = P->p_m + p_d / 2, p_n = P->p_m - p_d / 2;
+        double v_p = P->V_0p + P->A_pn * xp, v_n = P->V_0n + P->A_pn * (stroke - xp);
+        if (!(p_p > 0 && p_n > 0)) {
+            set_msg(msg, "leg %d: chamber pressure %s = %.6g Pa is not positive (p_d = %.6g Pa)",
+                    i + 1, p_p > 0 ? "p_n" : "p_p", p_p > 0 ? p_n : p_p, p_d);
+            return SP_DOMAIN;
+        }
+        if (!(v_p > 0 && v_n > 0)) {
+            set_msg(msg, "leg %d: chamber volume %s is not positive (x_pos = %.6g m)", i + 1,
+                    v_p > 0 ? "v_n" : "v_p", xp);
+            return SP_DOMAIN;
+        }
+        double V = in->u[i];
+        if (V > P->u_max) V = P->u_max;
+        if (V < -P->u_max) V = -P->u_max;
+        double F = P->k_rod * (P->d_min + xp - d[i]) + P->c_rod * (xpd - d_dot[i]);
+        double Ffr = sp_friction_smooth(P, xpd);
+        double Fstop = sp_end_stop(P, xp, xpd);
+        ev->dx[SP_IDX(i, SP_K_P_D)] = -P->gamma1 * P->A_pn * (p_p / v_p + p_n / v_n) * xpd +
+                                     P->gamma1 * P->R_g * P->T_s * P->k_v * V * (1 / v_p + 1 / v_n);
+        ev->dx[SP_IDX(i, SP_K_X_POS)] = xpd;
+        ev->x_pos_ddot[i] = (P->A_pn * p_d - Ffr - F + Fstop) / P->M_p;
+        ev->dx[SP_IDX(i, SP_K_X_POS_DOT)] = ev->x_pos_ddot[i];
+        ev->dx[SP_IDX(i, SP_K_D)] = d_dot[i];
+        ev->out.F[i] = F;
+        ev->out.p_p[i] = p_p;
+        ev->out.p_n[i] = p_n;
+    }
+
+    /* Platform: Newton-Euler about the reference point (docs/model.md section 5). */
+    double W[6], r_c[3];
+    load_wrench(P, in, K.R, W, r_c);
+    for (int i = 0; i < SP_NLEGS; i++) /* + J^T F (eq. 42) */
+        for (int c = 0; c < 6; c++) W[c] += K.J[i][c] * ev->out.F[i];
+    double Ib[3] = {P->I_xx, P->I_yy, P->I_zz}, Ic[3][3];
+    for (int r = 0; r < 3; r++) /* I_c = R I R^T */
+        for (int c = 0; c < 3; c++) {
+            double s = 0;
+            for (int k = 0; k < 3; k++) s += K.R[r][k] * Ib[k] * K.R[c][k];
+            Ic[r][c] = s;
+        }
+    double Icw[3], wIcw[3], wr[3], wwr[3], rwwr[3];
+    sp_matvec3(Ic, w, Icw);
+    sp_cross(w, Icw, wIcw);
+    sp_cross(w, r_c, wr);
+    sp_cross(w, wr, wwr);
+    sp_cross(r_c, wwr, rwwr);
+    double A[6][6], acc[6];
+    const double rx[3][3] = {{0, -r_c[2], r_c[1]}, {r_c[2], 0, -r_c[0]}, {-r_c[1], r_c[0], 0}};
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+            double rxrx = 0;
+            for (int k = 0; k < 3; k++) rxrx += rx[r][k] * rx[k][c];
+            A[r][c] = (r == c) ? P->m : 0.0;
+            A[r][3 + c] = -P->m * rx[r][c];
+            A[3 + r][c] = P->m * rx[r][c];
+            A[3 + r][3 + c] = Ic[r][c] - P->m * rxrx;
+        }
+    for (int c = 0; c < 3; c++) {
+        acc[c] = W[c] - P->m * wwr[c];
+        acc[3 + c] = W[3 + c] - wIcw[c] - P->m * rwwr[c];
+    }
+    if (sp_lu6(A, piv, 1e-14) != 0) {
+        set_msg(msg, "the platform mass matrix is singular");
+        return SP_SINGULAR;
+    }
+    sp_lu6_solve(A, piv, acc);
+    const double *vdot = acc, *wdot = acc + 3;
+
+    /* Leg accelerations: d_ddot_i = s_i.(v_dot + w_dot x Rb_i + w x (w x Rb_i)) + (|u_i|^2 - d_dot_i^2)/d_i */
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double wRb[3], wwRb[3], wdRb[3], ui[3], ai[3];
+        sp_cross(w, K.Rb[i], wRb);
+        sp_cross(w, wRb, wwRb);
+        sp_cross(wdot, K.Rb[i], wdRb);
+        for (int c = 0; c < 3; c++) {
+            ui[c] = v[c] + wRb[c];
+            ai[c] = vdot[c] + wdRb[c] + wwRb[c];
+        }
+        ev->dx[SP_IDX(i, SP_K_D_DOT)] =
+            sp_dot(K.s[i], ai) + (sp_dot(ui, ui) - d_dot[i] * d_dot[i]) / d[i];
+    }
+
+    memcpy(ev->out.pose, pose, sizeof pose);
+    memcpy(ev->out.vel, v, 3 * sizeof(double));
+    memcpy(ev->out.omega, w, 3 * sizeof(double));
+    sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
+    for (int k = 0; k < SP_NSTATES; k++)
+        if (!isfinite(ev->dx[k])) {
+            set_msg(msg, "the derivative of leg[%d].%s is not finite", k / 5 + 1,
+                    STATE_NAMES[k % 5]);
+            return SP_DOMAIN;
+        }
+    return SP_OK;
+}

@@ -1,0 +1,110 @@
+/* Physics of the electro-pneumatic Stewart platform: plain C functions of plain structs, no FMI
+ * types, so that it can be unit-tested on its own (tests/c/) and wrapped by any interface.
+ * The equations are those of docs/model.md; equation numbers refer to the seed paper. */
+#ifndef SP_PHYSICS_H
+#define SP_PHYSICS_H
+
+#include <stddef.h>
+
+#if defined(__GNUC__)
+#define SP_PRINTF(a, b) __attribute__((format(printf, a, b)))
+#else
+#define SP_PRINTF(a, b)
+#endif
+
+#define SP_NLEGS 6
+#define SP_NSTATES 30 /* per leg: p_d, x_pos, x_pos_dot, d, d_dot */
+
+/* State index of quantity k (SP_K_*) of leg i (0-based), docs/model.md section 9. */
+#define SP_IDX(i, k) (5 * (i) + (k))
+enum { SP_K_P_D = 0, SP_K_X_POS = 1, SP_K_X_POS_DOT = 2, SP_K_D = 3, SP_K_D_DOT = 4 };
+
+/* Every field is a Real parameter of modelDescription.xml with the same name (c_B[1] -> c_B[0],
+ * pose0.x .. pose0.gamma -> pose0[0..5]); the generated variable table refers to the fields by
+ * offsetof and checks the count, so the two cannot drift. Start values live in the XML only. */
+typedef struct {
+    double r_A, r_B, theta_A, theta_B;          /* geometry, eqs. 2-8 */
+    double m, I_xx, I_yy, I_zz, c_B[3], g;      /* platform */
+    double A_pn, M_p, d_min, d_max, V_0p, V_0n; /* cylinder */
+    double p_m, gamma1, R_g, T_s, k_v, u_max;   /* pneumatics, eqs. 53-54 */
+    double b, F_c0, F_s0, v_s, v_eps;           /* friction, eqs. 48-52 */
+    double k_rod, c_rod, k_stop, c_stop;        /* rod compliance, end stops */
+    double theta_A_max, theta_B_max;            /* joint limits, eqs. 5, 9 */
+    double pose0[6];                            /* initial pose x, y, z, alpha, beta, gamma */
+} SP_Params;
+
+typedef struct {
+    double u[SP_NLEGS]; /* valve command voltages [V] */
+    double F_ext[3];    /* external force at the reference point, base frame [N] */
+    double M_ext[3];    /* external moment about the reference point, base frame [N.m] */
+} SP_Inputs;
+
+typedef struct {
+    double pose[6];  /* x, y, z [m], alpha, beta, gamma [rad] */
+    double vel[3];   /* velocity of the reference point, base frame [m/s] */
+    double omega[3]; /* angular velocity, base frame [rad/s] */
+    double F[SP_NLEGS], p_p[SP_NLEGS], p_n[SP_NLEGS], theta_A[SP_NLEGS], theta_B[SP_NLEGS];
+} SP_Outputs;
+
+/* Joint positions from the parameters (eqs. 2-8). */
+typedef struct {
+    double a[SP_NLEGS][3]; /* base joints A_i, base frame */
+    double b[SP_NLEGS][3]; /* platform joints B_i, platform frame */
+} SP_Geometry;
+
+/* Inverse kinematics of one pose (eqs. 10-15, 25). */
+typedef struct {
+    double R[3][3];
+    double Rb[SP_NLEGS][3]; /* R b_i */
+    double d[SP_NLEGS];     /* leg lengths */
+    double s[SP_NLEGS][3];  /* unit leg vectors A_i -> B_i */
+    double J[6][6];         /* rows [s_i^T, ((R b_i) x s_i)^T] */
+} SP_Kin;
+
+typedef enum {
+    SP_OK = 0,
+    SP_BAD_PARAM,   /* a parameter is non-physical */
+    SP_UNREACHABLE, /* pose0 cannot be reached, or is not an equilibrium inside the stroke */
+    SP_DOMAIN,      /* a state is outside the physical domain of the model */
+    SP_FK_FAIL,     /* forward kinematics did not converge */
+    SP_SINGULAR     /* the Jacobian or the mass matrix is singular */
+} SP_Status;
+
+/* Room for one diagnostic message. */
+typedef struct {
+    char text[320];
+} SP_Msg;
+
+/* Warm start of forward kinematics: the last converged pose (per instance, never global). */
+typedef struct {
+    double pose[6];
+    int valid;
+} SP_FKCache;
+
+/* Results of one evaluation of the model at a state. */
+typedef struct {
+    double dx[SP_NSTATES];
+    SP_Outputs out;
+    double x_pos_ddot[SP_NLEGS];
+    int fk_iterations;
+} SP_Eval;
+
+#define SP_FK_TOL 1e-12  /* m, on the leg lengths (docs/model.md section 4) */
+#define SP_FK_MAXIT 50
+#define SP_D_MARGIN 0.05 /* fraction of the stroke a leg may exceed [d_min, d_max] by */
+
+SP_Status sp_check_params(const SP_Params *P, SP_Msg *msg);
+void sp_geometry(const SP_Params *P, SP_Geometry *G);
+void sp_rotation(double alpha, double beta, double gamma, double R[3][3]);
+void sp_ik(const SP_Geometry *G, const double pose[6], SP_Kin *K);
+SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
+                double pose[6], SP_Kin *K, int *iterations, SP_Msg *msg);
+void sp_joint_angles(const SP_Kin *K, double theta_A[SP_NLEGS], double theta_B[SP_NLEGS]);
+double sp_friction_smooth(const SP_Params *P, double v);
+double sp_end_stop(const SP_Params *P, double x_pos, double x_pos_dot);
+SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
+                           double x[SP_NSTATES], SP_FKCache *cache, SP_Msg *msg);
+SP_Status sp_eval(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
+                  const double x[SP_NSTATES], SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
+
+#endif

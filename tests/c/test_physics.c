@@ -1,0 +1,275 @@
+/* Unit tests of the C physics on its own (no FMI), run under ASan+UBSan in CI
+ * (tests/test_c_units.py). Parameters come from the generated table, i.e. modelDescription.xml. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "linalg.h"
+#include "model_vars.h"
+#include "physics.h"
+
+#define PI 3.14159265358979323846
+
+static int n_failed = 0, n_passed = 0;
+
+#define CHECK(cond, ...)                                                                          \
+    do {                                                                                          \
+        if (cond) n_passed++;                                                                     \
+        else {                                                                                    \
+            n_failed++;                                                                           \
+            printf("FAIL %s:%d: ", __FILE__, __LINE__);                                           \
+            printf(__VA_ARGS__);                                                                  \
+            printf("\n");                                                                         \
+        }                                                                                         \
+    } while (0)
+
+static void defaults(SP_Params *P, SP_Inputs *in) {
+    memset(P, 0, sizeof *P);
+    memset(in, 0, sizeof *in);
+    for (size_t k = 0; k < SP_NUMBER_OF_VARIABLES; k++) {
+        if (SP_VARS[k].kind == SP_VK_PARAM) *(double *)((char *)P + SP_VARS[k].pos) = SP_VARS[k].start;
+        if (SP_VARS[k].kind == SP_VK_INPUT) *(double *)((char *)in + SP_VARS[k].pos) = SP_VARS[k].start;
+    }
+}
+
+static unsigned long long rng = 88172645463325252ULL;
+static double urand(double lo, double hi) { /* xorshift64, deterministic */
+    rng ^= rng << 13;
+    rng ^= rng >> 7;
+    rng ^= rng << 17;
+    return lo + (hi - lo) * (double)(rng >> 11) / 9007199254740992.0;
+}
+
+static void random_pose(double q[6]) {
+    q[0] = urand(-0.08, 0.08);
+    q[1] = urand(-0.08, 0.08);
+    q[2] = urand(0.55, 0.68);
+    q[3] = urand(-0.15, 0.15);
+    q[4] = urand(-0.15, 0.15);
+    q[5] = urand(-0.15, 0.15);
+}
+
+static void test_geometry(const SP_Params *P) {
+    SP_Geometry G;
+    SP_Kin K;
+    sp_geometry(P, &G);
+    sp_ik(&G, P->pose0, &K);
+    /* Leg 1 by hand: a_1 at 60 - 10 = 50 deg on r_A, b_1 at 60 - 50 = 10 deg on r_B, z = 0.6. */
+    double dx = 0.3 * cos(10 * PI / 180) - 0.5 * cos(50 * PI / 180);
+    double dy = 0.3 * sin(10 * PI / 180) - 0.5 * sin(50 * PI / 180);
+    double d1 = sqrt(dx * dx + dy * dy + 0.36);
+    /* 1e-14 m: a few ulps of a 0.69 m length. */
+    CHECK(fabs(K.d[0] - d1) < 1e-14, "leg 1 length %.17g vs %.17g", K.d[0], d1);
+    /* At the symmetric home pose all six legs have the same length (three-fold symmetry plus
+     * mirror symmetry of each pair). */
+    for (int i = 1; i < 6; i++) CHECK(fabs(K.d[i] - K.d[0]) < 1e-14, "leg %d length %.17g", i + 1, K.d[i]);
+    /* R orthonormal with det +1 at a random pose. */
+    double R[3][3];
+    sp_rotation(0.3, -0.2, 0.5, R);
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+            double s = 0;
+            for (int k = 0; k < 3; k++) s += R[k][r] * R[k][c];
+            CHECK(fabs(s - (r == c)) < 1e-15, "R^T R [%d][%d] = %.17g", r, c, s);
+        }
+}
+
+static void test_jacobian(const SP_Params *P) {
+    /* d_dot = J t: compare with central differences of IK along a twist. Moving the pose by
+     * h v and rotating by exp(h [w]) changes d by h J t + O(h^2); central differences cancel
+     * the h^2 term, leaving O(h^2) = 1e-12 relative: 1e-8 absolute is a safe bound. */
+    SP_Geometry G;
+    sp_geometry(P, &G);
+    for (int trial = 0; trial < 20; trial++) {
+        double q[6], t[6];
+        random_pose(q);
+        for (int k = 0; k < 6; k++) t[k] = urand(-1, 1);
+        SP_Kin K;
+        sp_ik(&G, q, &K);
+        double h = 1e-6, dplus[6], dminus[6];
+        for (int sgn = -1; sgn <= 1; sgn += 2) {
+            /* p + s h v; R' = Rot(s h w) R, implemented on the joint vectors directly */
+            double th = h * sqrt(t[3] * t[3] + t[4] * t[4] + t[5] * t[5]);
+            double ax[3] = {t[3], t[4], t[5]}, n = sqrt(sp_dot(ax, ax));
+            for (int c = 0; c < 3; c++) ax[c] /= n;
+            for (int i = 0; i < 6; i++) {
+                double r[3], kxr[3], out[3], D[3];
+                memcpy(r, K.Rb[i], sizeof r);
+                sp_cross(ax, r, kxr);
+                double kr = sp_dot(ax, r), a = sgn * th;
+                for (int c = 0; c < 3; c++) /* Rodrigues */
+                    out[c] = r[c] * cos(a) + kxr[c] * sin(a) + ax[c] * kr * (1 - cos(a));
+                for (int c = 0; c < 3; c++) D[c] = q[c] + sgn * h * t[c] + out[c] - G.a[i][c];
+                (sgn > 0 ? dplus : dminus)[i] = sqrt(sp_dot(D, D));
+            }
+        }
+        for (int i = 0; i < 6; i++) {
+            double fd = (dplus[i] - dminus[i]) / (2 * h), jt = 0;
+            for (int k = 0; k < 6; k++) jt += K.J[i][k] * t[k];
+            CHECK(fabs(fd - jt) < 1e-8, "trial %d leg %d: J t = %.12g, central difference %.12g", trial,
+                  i + 1, jt, fd);
+        }
+    }
+}
+
+static void test_fk(const SP_Params *P) {
+    SP_Geometry G;
+    SP_Kin K;
+    SP_Msg msg;
+    sp_geometry(P, &G);
+    for (int trial = 0; trial < 200; trial++) {
+        double q[6], got[6];
+        int it = 0;
+        random_pose(q);
+        sp_ik(&G, q, &K);
+        double d[6];
+        memcpy(d, K.d, sizeof d);
+        SP_Status st = sp_fk(&G, d, P->pose0, got, &K, &it, &msg);
+        CHECK(st == SP_OK, "trial %d: FK failed: %s", trial, msg.text);
+        /* Converged to 1e-12 m on the legs; cond(J) ~ 6 maps that to well below 1e-10 on the
+         * pose (m and rad). */
+        for (int k = 0; k < 6; k++)
+            CHECK(fabs(got[k] - q[k]) < 1e-10, "trial %d coordinate %d: %.15g vs %.15g", trial, k, got[k], q[k]);
+        for (int i = 0; i < 6; i++) CHECK(fabs(K.d[i] - d[i]) <= SP_FK_TOL, "leg residual %g", K.d[i] - d[i]);
+    }
+    /* Unreachable leg lengths: an error with a message, never a pose. */
+    double bad[6] = {0.3, 1.4, 0.3, 1.4, 0.3, 1.4}, pose[6];
+    msg.text[0] = 0;
+    SP_Status st = sp_fk(&G, bad, P->pose0, pose, &K, NULL, &msg);
+    CHECK(st == SP_FK_FAIL || st == SP_SINGULAR, "unreachable lengths accepted (status %d)", st);
+    CHECK(strstr(msg.text, "forward kinematics") != NULL, "message: %s", msg.text);
+}
+
+static void test_friction_and_stops(const SP_Params *P) {
+    CHECK(sp_friction_smooth(P, 0.0) == 0.0, "F_fr(0) != 0");
+    for (double v = 1e-4; v < 1.0; v *= 3)
+        CHECK(sp_friction_smooth(P, -v) == -sp_friction_smooth(P, v), "friction not odd at %g", v);
+    /* Far beyond v_s the Stribeck term has decayed and tanh = 1: F = b v + F_c0 (1e-9 N:
+     * exp(-(0.5/0.01)^2) underflows and 1 - tanh(500) is below rounding). */
+    CHECK(fabs(sp_friction_smooth(P, 0.5) - (P->b * 0.5 + P->F_c0)) < 1e-9, "sliding friction");
+    /* Near v_eps..v_s the force reaches close to F_s0 (breakaway peak): between F_c0 and F_s0 + b v. */
+    double peak = 0;
+    for (double v = 1e-4; v < 0.05; v += 1e-5) {
+        double f = sp_friction_smooth(P, v);
+        if (f > peak) peak = f;
+    }
+    CHECK(peak > 0.95 * P->F_s0 && peak < P->F_s0 + P->b * 0.05, "friction peak %g", peak);
+    double stroke = P->d_max - P->d_min;
+    CHECK(sp_end_stop(P, 0.1, 0.0) == 0.0, "end stop inside the stroke");
+    CHECK(fabs(sp_end_stop(P, -1e-4, 0.0) - P->k_stop * 1e-4) < 1e-9, "lower end stop");
+    CHECK(fabs(sp_end_stop(P, stroke + 1e-4, 0.0) + P->k_stop * 1e-4) < 1e-9, "upper end stop");
+    /* Compressive only: a piston leaving the lower stop fast is not pulled back. */
+    CHECK(sp_end_stop(P, -1e-6, 10.0) == 0.0, "end stop pulls");
+}
+
+static void test_equilibrium(SP_Params P, SP_Inputs in, const char *label) {
+    SP_Geometry G;
+    SP_FKCache cache = {{0}, 0};
+    SP_Msg msg;
+    SP_Eval ev;
+    double x[SP_NSTATES];
+    sp_geometry(&P, &G);
+    SP_Status st = sp_initial_state(&P, &G, &in, x, &cache, &msg);
+    CHECK(st == SP_OK, "%s: initial state: %s", label, msg.text);
+    if (st != SP_OK) return;
+    st = sp_eval(&P, &G, &in, x, &cache, &ev, &msg);
+    CHECK(st == SP_OK, "%s: eval: %s", label, msg.text);
+    /* At rest: velocities are exactly 0; accelerations are rounding of forces ~1e3 N over
+     * masses ~1 kg (1e-9 m/s^2), pressure rates exactly 0 with u = 0 and x_pos_dot = 0. */
+    for (int k = 0; k < SP_NSTATES; k++)
+        CHECK(fabs(ev.dx[k]) < 1e-8, "%s: der state %d = %g", label, k, ev.dx[k]);
+    for (int k = 0; k < 6; k++)
+        CHECK(fabs(ev.out.pose[k] - P.pose0[k]) < 1e-10, "%s: pose %d = %.15g", label, k, ev.out.pose[k]);
+}
+
+static void test_pneumatics_eq61(SP_Params P, SP_Inputs in) {
+    /* p_d_dot = (a - b) x_pos_dot + (c - d) V at the chamber state (eq. 61), with saturation. */
+    SP_Geometry G;
+    SP_FKCache cache = {{0}, 0};
+    SP_Msg msg;
+    SP_Eval ev;
+    double x[SP_NSTATES];
+    sp_geometry(&P, &G);
+    sp_initial_state(&P, &G, &in, x, &cache, &msg);
+    x[SP_IDX(2, SP_K_X_POS_DOT)] = 0.05;
+    x[SP_IDX(2, SP_K_P_D)] = 1.5e5;
+    in.u[2] = 14.0; /* saturates at u_max */
+    SP_Status st = sp_eval(&P, &G, &in, x, &cache, &ev, &msg);
+    CHECK(st == SP_OK, "eval: %s", msg.text);
+    double xp = x[SP_IDX(2, SP_K_X_POS)], stroke = P.d_max - P.d_min;
+    double p_p = P.p_m + 0.75e5, p_n = P.p_m - 0.75e5;
+    double v_p = P.V_0p + P.A_pn * xp, v_n = P.V_0n + P.A_pn * (stroke - xp);
+    double a = -P.gamma1 * P.A_pn * p_p / v_p, b = P.gamma1 * P.A_pn * p_n / v_n;
+    double c = P.k_v * P.gamma1 * P.R_g * P.T_s / v_p, d = -P.k_v * P.gamma1 * P.R_g * P.T_s / v_n;
+    double want = (a - b) * 0.05 + (c - d) * P.u_max;
+    /* relative 1e-13: the two are the same arithmetic in a different order */
+    CHECK(fabs(ev.dx[SP_IDX(2, SP_K_P_D)] - want) < 1e-13 * fabs(want), "p_d_dot %.17g vs eq. 61 %.17g",
+          ev.dx[SP_IDX(2, SP_K_P_D)], want);
+}
+
+static void test_params(SP_Params P) {
+    SP_Msg msg;
+    CHECK(sp_check_params(&P, &msg) == SP_OK, "defaults rejected: %s", msg.text);
+    SP_Params Q = P;
+    Q.m = -1;
+    CHECK(sp_check_params(&Q, &msg) == SP_BAD_PARAM && strstr(msg.text, "parameter m:"), "m: %s", msg.text);
+    Q = P;
+    Q.d_max = Q.d_min;
+    CHECK(sp_check_params(&Q, &msg) == SP_BAD_PARAM && strstr(msg.text, "d_max"), "d_max: %s", msg.text);
+    Q = P;
+    Q.V_0n = 0;
+    CHECK(sp_check_params(&Q, &msg) == SP_BAD_PARAM && strstr(msg.text, "V_0n"), "V_0n: %s", msg.text);
+    Q = P;
+    Q.p_m = NAN;
+    CHECK(sp_check_params(&Q, &msg) == SP_BAD_PARAM, "NaN p_m accepted");
+}
+
+static void test_domain(SP_Params P, SP_Inputs in) {
+    SP_Geometry G;
+    SP_FKCache cache = {{0}, 0};
+    SP_Msg msg;
+    SP_Eval ev;
+    double x[SP_NSTATES];
+    sp_geometry(&P, &G);
+    sp_initial_state(&P, &G, &in, x, &cache, &msg);
+    double y[SP_NSTATES];
+    memcpy(y, x, sizeof y);
+    y[SP_IDX(3, SP_K_P_D)] = 2.5 * P.p_m; /* p_n < 0 */
+    CHECK(sp_eval(&P, &G, &in, y, &cache, &ev, &msg) == SP_DOMAIN && strstr(msg.text, "leg 4"), "%s", msg.text);
+    memcpy(y, x, sizeof y);
+    y[SP_IDX(1, SP_K_D)] = P.d_max + 0.2;
+    CHECK(sp_eval(&P, &G, &in, y, &cache, &ev, &msg) == SP_DOMAIN && strstr(msg.text, "leg[2].d"), "%s", msg.text);
+    /* pose0 unreachable: far above the workspace */
+    SP_Params Q = P;
+    Q.pose0[2] = 1.2;
+    CHECK(sp_initial_state(&Q, &G, &in, x, &cache, &msg) == SP_UNREACHABLE && strstr(msg.text, "leg 1"), "%s", msg.text);
+}
+
+int main(void) {
+    SP_Params P;
+    SP_Inputs in;
+    defaults(&P, &in);
+    test_params(P);
+    test_geometry(&P);
+    test_jacobian(&P);
+    test_fk(&P);
+    test_friction_and_stops(&P);
+    test_equilibrium(P, in, "home");
+    {
+        SP_Params Q = P;
+        SP_Inputs j = in;
+        Q.pose0[0] = 0.03;
+        Q.pose0[3] = 0.1;
+        Q.pose0[4] = -0.08;
+        Q.pose0[5] = 0.12;
+        Q.c_B[0] = 0.02;
+        Q.c_B[2] = 0.05;
+        j.F_ext[0] = 30;
+        j.M_ext[2] = 5;
+        test_equilibrium(Q, j, "tilted, offset c.g., external wrench");
+    }
+    test_pneumatics_eq61(P, in);
+    test_domain(P, in);
+    printf("%d passed, %d failed\n", n_passed, n_failed);
+    return n_failed ? 1 : 0;
+}
