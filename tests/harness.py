@@ -91,3 +91,29 @@ class Instance:
         # Only the instance: fmpy's freeLibrary passes the 64-bit dlopen handle through an
         # untyped ctypes call, which can unload the library under other live instances.
         self.fmu.freeInstance()
+
+
+INPUT_NAMES = ([f"u[{i}]" for i in range(1, 7)] + [f"F_ext[{k}]" for k in (1, 2, 3)]
+               + [f"M_ext[{k}]" for k in (1, 2, 3)])
+
+
+def held_input_signal(t, inputs, names=INPUT_NAMES):
+    """fmpy input table that holds row k of ``inputs`` (len(t) x len(names)) on [t_k, t_k+1).
+
+    Where row k differs from row k-1 the time t_k appears twice (old row, then new row), which
+    fmpy treats as an input event: it stops CVODE there, applies the new value and restarts the
+    integration. Without that, fmpy's CVODE may already have stepped past t_k with the old value
+    (it only re-applies inputs at output points), which shifts a step by up to one internal step."""
+    t = np.asarray(t, float)
+    inputs = np.asarray(inputs, float)
+    change = np.flatnonzero(np.any(inputs[1:] != inputs[:-1], axis=1)) + 1
+    idx_t = np.sort(np.concatenate([np.arange(len(t)), change]))
+    idx_u = idx_t.copy()
+    # the first of each doubled time point carries the previous row
+    first = np.flatnonzero(np.r_[False, idx_t[1:] == idx_t[:-1]]) - 1
+    idx_u[first] -= 1
+    sig = np.zeros(len(idx_t), dtype=[("time", np.float64)] + [(n, np.float64) for n in names])
+    sig["time"] = t[idx_t]
+    for j, n in enumerate(names):
+        sig[n] = inputs[idx_u, j]
+    return sig

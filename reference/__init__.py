@@ -1,0 +1,23 @@
+"""Independent Python reference implementation of the StewartPneumatic plant.
+
+Implements docs/model.md with the paper's Lagrangian route for the platform (see
+docs/reference.md).  numpy/scipy only, SI units, parameters from modelDescription.xml.
+"""
+from .params import load_params, model_variables, output_names, state_names, state_nominals
+from .kinematics import (FKError, ModelDomainError, T_w, fk, geometry, ik, jacobian, jacobian_q,
+                         joint_angles, rotation)
+from .dynamics import (coriolis_matrix, generalized_external_force, gravity_vector,
+                       jacobian_q_dot, joint_space, kinetic_energy, leg_accelerations,
+                       mass_matrix, mass_matrix_partials, potential_energy, task_space)
+from .model import derivatives, initial_state, outputs
+from .simulation import simulate
+
+__all__ = [
+    "load_params", "model_variables", "output_names", "state_names", "state_nominals",
+    "FKError", "ModelDomainError", "T_w", "fk", "geometry", "ik", "jacobian", "jacobian_q",
+    "joint_angles", "rotation",
+    "coriolis_matrix", "generalized_external_force", "gravity_vector", "jacobian_q_dot",
+    "joint_space", "kinetic_energy", "leg_accelerations", "mass_matrix", "mass_matrix_partials",
+    "potential_energy", "task_space",
+    "derivatives", "initial_state", "outputs", "simulate",
+]

@@ -1,0 +1,145 @@
+"""Measure the reference's accuracy figures quoted in docs/reference.md.
+
+    cd /work/main && .venv/bin/python -m reference.accuracy            # quick figures (~10 s)
+    cd /work/main && .venv/bin/python -m reference.accuracy --sim      # + simulation figures (~1-2 min)
+"""
+import argparse
+import time
+
+import numpy as np
+
+from . import dynamics, paper
+from .kinematics import fk, ik, jacobian, jacobian_q, rotation
+from .model import derivatives, initial_state
+from .params import load_params, state_nominals
+from .simulation import simulate
+
+H = 1e-20
+
+
+def _skew(w):
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def newton_euler_d_ddot(p, q, d_dot, F, F_ext, M_ext):
+    """docs/model.md section 5 (the C model's route), for comparison."""
+    d, s, Rb = ik(p, q)
+    J = jacobian(p, q)
+    v, w = np.split(np.linalg.solve(J, d_dot), 2)
+    R = rotation(*q[3:])
+    rc = R @ np.array([p["c_B[1]"], p["c_B[2]"], p["c_B[3]"]])
+    m = p["m"]
+    Ic = R @ np.diag([p["I_xx"], p["I_yy"], p["I_zz"]]) @ R.T
+    fg = np.array([0.0, 0.0, -m * p["g"]])
+    W = J.T @ F
+    A = np.block([[m * np.eye(3), -m * _skew(rc)], [m * _skew(rc), Ic - m * _skew(rc) @ _skew(rc)]])
+    b = np.r_[W[:3] + fg + F_ext - m * np.cross(w, np.cross(w, rc)),
+              W[3:] + np.cross(rc, fg) + M_ext - np.cross(w, Ic @ w)
+              - m * np.cross(rc, np.cross(w, np.cross(w, rc)))]
+    vd, wd = np.split(np.linalg.solve(A, b), 2)
+    u = v + np.cross(w, Rb)
+    return np.array([s[i] @ (vd + np.cross(wd, Rb[i]) + np.cross(w, np.cross(w, Rb[i])))
+                     + (u[i] @ u[i] - d_dot[i] ** 2) / d[i] for i in range(6)])
+
+
+def _pose(rng):
+    return np.r_[rng.uniform(-0.05, 0.05, 2), rng.uniform(0.56, 0.68), rng.uniform(-0.2, 0.2, 3)]
+
+
+def quick():
+    rng = np.random.default_rng(2024)
+    P = load_params(**{"c_B[1]": 0.03, "c_B[2]": -0.02, "c_B[3]": 0.05,
+                       "I_xx": 1.7, "I_yy": 2.3, "I_zz": 3.1})
+    n = 200
+    # 1. Lagrangian joint space vs Newton-Euler
+    err = scale = 0.0
+    for _ in range(n):
+        q = _pose(rng)
+        dd = rng.normal(size=6) * 0.3
+        F = rng.normal(size=6) * 300 + 100
+        Fe, Me = rng.normal(size=3) * 50, rng.normal(size=3) * 20
+        a = dynamics.leg_accelerations(P, q, dd, F, Fe, Me)[0]
+        b = newton_euler_d_ddot(P, q, dd, F, Fe, Me)
+        err = max(err, np.abs(a - b).max())
+        scale = max(scale, np.abs(b).max())
+    print(f"Lagrangian (eqs. 44-47 corrected) vs Newton-Euler d_ddot, {n} random states: "
+          f"max |diff| = {err:.2e} m/s^2 (max |d_ddot| = {scale:.1f} m/s^2)")
+    # 2. FK round trip
+    res = perr = 0.0
+    for k in range(n):
+        q = _pose(rng)
+        d = ik(P, q)[0]
+        qf = fk(P, d, None if k % 2 else q + rng.normal(size=6) * 0.01)
+        res = max(res, np.abs(ik(P, qf)[0] - d).max())
+        perr = max(perr, np.abs(qf - q).max())
+    print(f"fk(ik(q)), {n} poses: max leg residual = {res:.2e} m, max pose error = {perr:.2e} (m, rad)")
+    # 3. skew symmetry, M vs kinetic energy definition
+    sk = 0.0
+    for _ in range(n):
+        q = np.r_[_pose(rng)[:3], rng.uniform(-1.2, 1.2, 3)]
+        qd = rng.normal(size=6)
+        _, C, _ = dynamics.task_space(P, q, qd)
+        Md = dynamics.mass_matrix(P, q + 1j * H * qd).imag / H
+        N = Md - 2 * C
+        sk = max(sk, np.abs(N + N.T).max() / np.abs(Md).max())
+    print(f"|(M_dot - 2C) + (M_dot - 2C)^T| / |M_dot|, {n} states: max = {sk:.2e}")
+    # 4. Jacobian vs central differences
+    je = 0.0
+    for _ in range(20):
+        q = _pose(rng)
+        Jq = jacobian_q(P, q)
+        Jfd = np.column_stack([(ik(P, q + e)[0] - ik(P, q - e)[0]) / 2e-6 for e in np.eye(6) * 1e-6])
+        je = max(je, np.abs(Jq - Jfd).max())
+    print(f"J_q vs central differences of IK (h = 1e-6): max |diff| = {je:.2e} (FD truncation/rounding)")
+    # 5. equilibrium
+    for label, p, Fe, Me in [("default", load_params(), (0, 0, 0), (0, 0, 0)),
+                             ("offset+wrench", load_params(**{"c_B[1]": 0.03, "c_B[3]": 0.05,
+                                                              "pose0.x": 0.02, "pose0.beta": 0.05}),
+                              (10, -5, -30), (2, -3, 1))]:
+        x0 = initial_state(p, Fe, Me)
+        dx = derivatives(p, x0, np.zeros(6), Fe, Me).reshape(6, 5)
+        print(f"initial_state ({label}): max |der| per field (p_d, x_pos, x_pos_dot, d, d_dot) = "
+              + ", ".join(f"{v:.1e}" for v in np.abs(dx).max(axis=0)))
+    # 6. paper eq. 33 and eq. 35
+    p0 = dict(P, **{"c_B[1]": 0.0, "c_B[2]": 0.0, "c_B[3]": 0.0})
+    ang = np.array([0.3, -0.4, 0.5])
+    ours = dynamics.mass_matrix(p0, np.r_[0, 0, 0.6, ang])[3:, 3:]
+    eq33 = paper.M_rot_eq33(ang[1], ang[2], P["I_xx"], P["I_yy"], P["I_zz"])
+    print(f"eq. 33 vs correct ZYX rotational mass block at angles {ang}: max |diff| = "
+          f"{np.abs(ours - eq33).max():.3f} kg m^2 (|M| ~ {np.abs(ours).max():.2f})")
+
+
+def sims():
+    p = load_params()
+    nom = np.asarray(state_nominals())
+    t = np.linspace(0, 0.6, 61)
+    inp = np.zeros((len(t), 12))
+    inp[:, 0] = 0.5 * np.sin(2 * np.pi * t)
+    inp[:, 3] = -0.3
+    r9 = simulate(p, t, inp, rtol=1e-9)
+    r11 = simulate(p, t, inp, rtol=1e-11)
+    rfd = simulate(p, t, inp, rtol=1e-9, jac="fd")
+    print(f"valve-sine 0.6 s: max |x(rtol 1e-9) - x(rtol 1e-11)| / nominal = "
+          f"{(np.abs(r9['x'] - r11['x']) / nom).max():.1e}; approx vs FD Newton Jacobian: "
+          f"{(np.abs(r9['x'] - rfd['x']) / nom).max():.1e}")
+    t = np.linspace(0, 2, 201)
+    for label in ("zero input", "1 V step on all valves at 0.1 s", "valve sine/steps"):
+        inp = np.zeros((len(t), 12))
+        if label.startswith("1 V"):
+            inp[t >= 0.1, :6] = 1.0
+        elif label.startswith("valve sine"):
+            inp[:, 0] = 0.5 * np.sin(2 * np.pi * t)
+            inp[:, 3] = -0.3
+            inp[t >= 1.0, 1] = 0.4
+        t0 = time.perf_counter()
+        simulate(p, t, inp)
+        print(f"2 s default parameters, {label}, 201-point grid: {time.perf_counter() - t0:.1f} s wall")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sim", action="store_true")
+    args = ap.parse_args()
+    quick()
+    if args.sim:
+        sims()

@@ -1,0 +1,102 @@
+"""Per-leg physics, vectorised over the six legs: rod force, piston friction, end stops and
+pneumatics (docs/model.md sections 6-8)."""
+import numpy as np
+
+
+def stroke(params):
+    return params["d_max"] - params["d_min"]
+
+
+def rod_force(params, x_pos, x_pos_dot, d, d_dot):
+    """F_i = k_rod (d_min + x_pos - d) + c_rod (x_pos_dot - d_dot); > 0 pushes the platform away
+    from the base (docs/model.md s. 6; replaces the coupling F_p = M_p x_ddot of eqs. 66-70)."""
+    return (params["k_rod"] * (params["d_min"] + x_pos - d)
+            + params["c_rod"] * (x_pos_dot - d_dot))
+
+
+def friction(params, v):
+    """Smooth friction (regularised eqs. 48-52):
+    F_fr(v) = b v + (F_c0 + (F_s0 - F_c0) exp(-(v/v_s)^2)) tanh(v/v_eps)."""
+    v = np.asarray(v, dtype=float)
+    Fc, Fs = params["F_c0"], params["F_s0"]
+    return (params["b"] * v                                          # eq. 49 (viscous)
+            + (Fc + (Fs - Fc) * np.exp(-(v / params["v_s"]) ** 2))   # eqs. 50-51 (Coulomb, Stribeck)
+            * np.tanh(v / params["v_eps"]))                          # sgn of eq. 52 regularised
+
+
+def end_stop(params, x_pos, x_pos_dot):
+    """Compressive penalty contact at x_pos = 0 and x_pos = stroke (docs/model.md s. 6)."""
+    x_pos = np.asarray(x_pos, dtype=float)
+    x_pos_dot = np.asarray(x_pos_dot, dtype=float)
+    k, c, L = params["k_stop"], params["c_stop"], stroke(params)
+    lo = np.maximum(0.0, k * (-x_pos) - c * x_pos_dot)
+    hi = np.maximum(0.0, k * (x_pos - L) + c * x_pos_dot)
+    return np.where(x_pos < 0.0, lo, np.where(x_pos > L, -hi, 0.0))
+
+
+def chamber_pressures(params, p_d):
+    """p_p = p_m + p_d/2, p_n = p_m - p_d/2 (eq. 60 with the mean pressure p_m held fixed)."""
+    return params["p_m"] + 0.5 * p_d, params["p_m"] - 0.5 * p_d
+
+
+def chamber_volumes(params, x_pos):
+    A = params["A_pn"]
+    return params["V_0p"] + A * x_pos, params["V_0n"] + A * (stroke(params) - x_pos)
+
+
+def valve_command(params, u):
+    um = params["u_max"]
+    return np.clip(np.asarray(u, dtype=float), -um, um)
+
+
+def pressure_rate(params, p_d, x_pos, x_pos_dot, u):
+    """p_d_dot = eq. 54 - eq. 53:
+    -gamma1 A (p_p/v_p + p_n/v_n) x_pos_dot + gamma1 R_g T_s k_v V (1/v_p + 1/v_n)."""
+    g1, A = params["gamma1"], params["A_pn"]
+    pp, pn = chamber_pressures(params, p_d)
+    vp, vn = chamber_volumes(params, x_pos)
+    V = valve_command(params, u)
+    return (-g1 * A * (pp / vp + pn / vn) * x_pos_dot
+            + g1 * params["R_g"] * params["T_s"] * params["k_v"] * V * (1.0 / vp + 1.0 / vn))
+
+
+def piston_acceleration(params, p_d, x_pos, x_pos_dot, F):
+    """M_p x_pos_ddot = A_pn p_d - F_fr(x_pos_dot) - F + F_stop (eq. 55 corrected: no x_ddot
+    factor on the friction term, rod load F added)."""
+    return (params["A_pn"] * p_d - friction(params, x_pos_dot) - F
+            + end_stop(params, x_pos, x_pos_dot)) / params["M_p"]
+
+
+# ----------------------------------------------------------------- partial derivatives (for the
+# integrator's Newton matrix only; accuracy of the solution does not depend on them)
+def friction_slope(params, v):
+    """dF_fr/dv."""
+    v = np.asarray(v, dtype=float)
+    Fc, Fs, vs, ve = params["F_c0"], params["F_s0"], params["v_s"], params["v_eps"]
+    e = np.exp(-(v / vs) ** 2)
+    th = np.tanh(v / ve)
+    return params["b"] + (Fs - Fc) * e * (-2.0 * v / vs ** 2) * th + (Fc + (Fs - Fc) * e) * (1.0 - th ** 2) / ve
+
+
+def end_stop_slopes(params, x_pos, x_pos_dot):
+    """(dF_stop/dx_pos, dF_stop/dx_pos_dot)."""
+    x_pos = np.asarray(x_pos, dtype=float)
+    x_pos_dot = np.asarray(x_pos_dot, dtype=float)
+    k, c, L = params["k_stop"], params["c_stop"], stroke(params)
+    active = ((x_pos < 0.0) & (k * (-x_pos) - c * x_pos_dot > 0.0)) | \
+             ((x_pos > L) & (k * (x_pos - L) + c * x_pos_dot > 0.0))
+    return np.where(active, -k, 0.0), np.where(active, -c, 0.0)
+
+
+def pressure_rate_slopes(params, p_d, x_pos, x_pos_dot, u):
+    """(d p_d_dot/d p_d, d p_d_dot/d x_pos, d p_d_dot/d x_pos_dot)."""
+    g1, A = params["gamma1"], params["A_pn"]
+    pp, pn = chamber_pressures(params, p_d)
+    vp, vn = chamber_volumes(params, x_pos)
+    V = valve_command(params, u)
+    K = g1 * params["R_g"] * params["T_s"] * params["k_v"]
+    d_pd = -g1 * A * (0.5 / vp - 0.5 / vn) * x_pos_dot
+    d_x = (-g1 * A * (-pp * A / vp ** 2 + pn * A / vn ** 2) * x_pos_dot
+           + K * V * (-A / vp ** 2 + A / vn ** 2))
+    d_xd = -g1 * A * (pp / vp + pn / vn)
+    return d_pd, d_x, d_xd

@@ -1,0 +1,185 @@
+"""The assembled plant: initial state, state derivatives and outputs (docs/model.md ss. 9-11)."""
+import numpy as np
+
+from . import legs
+from .dynamics import gravity_vector, generalized_external_force, leg_accelerations
+from .kinematics import (ModelDomainError, _default_guess, _fk, fk, geometry, ik,
+                         jacobian, jacobian_q, joint_angles)
+from .params import N_LEGS, N_STATES, output_names
+
+# column k of the (6, 5) per-leg view of the state vector
+P_D, X_POS, X_POS_DOT, D, D_DOT = range(5)
+
+
+def _pose0(params):
+    return np.array([params["pose0.x"], params["pose0.y"], params["pose0.z"],
+                     params["pose0.alpha"], params["pose0.beta"], params["pose0.gamma"]])
+
+
+def _legs_view(x):
+    x = np.asarray(x, dtype=float)
+    if x.shape != (N_STATES,):
+        raise ValueError(f"state vector must have shape ({N_STATES},), got {x.shape}")
+    return x.reshape(N_LEGS, 5)
+
+
+def initial_state(params, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0)):
+    """Static equilibrium at pose0 with u = 0 (docs/model.md s. 10).
+
+    Rod forces from the Lagrangian equilibrium J_q^T F + Q_ext - G = 0 (q_dot = q_ddot = 0), i.e.
+    F = J_q^-T (G - Q_ext) (identical to F = -J^-T (W_grav + W_ext)).  Raises ValueError naming
+    the leg when x_pos leaves [0, stroke] or a chamber pressure is not positive."""
+    q0 = _pose0(params)
+    d, _, _ = ik(params, q0)
+    Jq = jacobian_q(params, q0)
+    G = gravity_vector(params, q0)
+    Qe = generalized_external_force(params, q0, F_ext, M_ext)
+    F = np.linalg.solve(Jq.T, G - Qe)
+    L = legs.stroke(params)
+    x_pos = d - params["d_min"] + F / params["k_rod"]
+    p_d = F / params["A_pn"]
+    pp, pn = legs.chamber_pressures(params, p_d)
+    for i in range(N_LEGS):
+        if not (0.0 <= x_pos[i] <= L):
+            raise ValueError(f"pose0 unreachable for leg {i + 1}: piston position x_pos = "
+                             f"{x_pos[i]:.6g} m outside [0, {L:.6g}] m (d = {d[i]:.6g} m, F = {F[i]:.6g} N)")
+        if not (pp[i] > 0.0 and pn[i] > 0.0):
+            raise ValueError(f"pose0 unreachable for leg {i + 1}: chamber pressures p_p = {pp[i]:.6g} Pa, "
+                             f"p_n = {pn[i]:.6g} Pa must be positive (F = {F[i]:.6g} N)")
+    X = np.zeros((N_LEGS, 5))
+    X[:, P_D] = p_d
+    X[:, X_POS] = x_pos
+    X[:, D] = d
+    return X.reshape(-1)
+
+
+def _check_domain(params, X):
+    """docs/model.md s. 11: refuse non-positive pressures/volumes and leg lengths out of range."""
+    L = legs.stroke(params)
+    pp, pn = legs.chamber_pressures(params, X[:, P_D])
+    vp, vn = legs.chamber_volumes(params, X[:, X_POS])
+    dlo, dhi = params["d_min"] - 0.05 * L, params["d_max"] + 0.05 * L
+    bad_p = ~((pp > 0.0) & (pn > 0.0))
+    bad_v = ~((vp > 0.0) & (vn > 0.0))
+    bad_d = ~((X[:, D] >= dlo) & (X[:, D] <= dhi))
+    if not (bad_p.any() or bad_v.any() or bad_d.any()):
+        return
+    for i in range(N_LEGS):
+        if bad_p[i]:
+            raise ModelDomainError(f"leg {i + 1}: chamber pressure not positive (p_p = {pp[i]:.6g} Pa, "
+                                   f"p_n = {pn[i]:.6g} Pa)")
+        if bad_v[i]:
+            raise ModelDomainError(f"leg {i + 1}: chamber volume not positive (v_p = {vp[i]:.6g} m3, "
+                                   f"v_n = {vn[i]:.6g} m3)")
+        if bad_d[i]:
+            raise ModelDomainError(f"leg {i + 1}: leg length d = {X[i, D]:.6g} m outside "
+                                   f"[{dlo:.6g}, {dhi:.6g}] m")
+
+
+def _fk_guess(params, X, pose_guess):
+    if pose_guess is not None:
+        return np.asarray(pose_guess, dtype=float)
+    a, bB = geometry(params)
+    return _default_guess(a, bB, X[:, D])
+
+
+def _rhs(params, x, u, F_ext, M_ext, pose_guess):
+    """(dx[30], pose[6], J_q[6,6] at pose)."""
+    X = _legs_view(x)
+    _check_domain(params, X)
+    p_d, x_pos, x_pos_dot, d, d_dot = X.T
+    u = np.broadcast_to(np.asarray(u, dtype=float), (N_LEGS,))
+    F = legs.rod_force(params, x_pos, x_pos_dot, d, d_dot)                   # s. 6
+    q, Jq = _fk(params, d, _fk_guess(params, X, pose_guess), check_singular=False)  # s. 4 (eq. 16)
+    d_ddot, js = leg_accelerations(params, q, d_dot, F, F_ext, M_ext, Jq)    # s. 5 (eqs. 44-47);
+    # (joint_space checks the conditioning of J_q)
+    dX = np.empty_like(X)
+    dX[:, P_D] = legs.pressure_rate(params, p_d, x_pos, x_pos_dot, u)        # s. 8 (eqs. 53-54)
+    dX[:, X_POS] = x_pos_dot
+    dX[:, X_POS_DOT] = legs.piston_acceleration(params, p_d, x_pos, x_pos_dot, F)   # s. 6 (eq. 55)
+    dX[:, D] = d_dot
+    dX[:, D_DOT] = d_ddot
+    return dX.reshape(-1), q, js["J_q"]
+
+
+def derivatives_and_pose(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None):
+    """(dx[30], pose[6]); pose is the forward-kinematics pose (for warm starts)."""
+    dx, q, _ = _rhs(params, x, u, F_ext, M_ext, pose_guess)
+    return dx, q
+
+
+def derivatives(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None):
+    """State derivatives dx[30] for state x[30], valve voltages u[6] and the external wrench at p
+    (base frame).  ``pose_guess`` (optional) warm-starts forward kinematics.  Raises
+    ModelDomainError (a ValueError) outside the model's domain (docs/model.md s. 11)."""
+    return derivatives_and_pose(params, x, u, F_ext, M_ext, pose_guess)[0]
+
+
+def outputs(params, x, pose_guess=None):
+    """Dict of every modelDescription output (names exactly as in the XML)."""
+    X = _legs_view(x)
+    _check_domain(params, X)
+    p_d, x_pos, x_pos_dot, d, d_dot = X.T
+    q = fk(params, d, _fk_guess(params, X, pose_guess))
+    J = jacobian(params, q)
+    twist = np.linalg.solve(J, d_dot)                       # t = J^-1 d_dot (s. 4)
+    F = legs.rod_force(params, x_pos, x_pos_dot, d, d_dot)
+    pp, pn = legs.chamber_pressures(params, p_d)
+    thA, thB = joint_angles(params, q)
+    out = {}
+    for k, n in enumerate(("x", "y", "z", "alpha", "beta", "gamma")):
+        out[f"pose.{n}"] = float(q[k])
+    for k in range(3):
+        out[f"vel[{k + 1}]"] = float(twist[k])
+        out[f"omega[{k + 1}]"] = float(twist[3 + k])
+    for i in range(N_LEGS):
+        pre = f"leg[{i + 1}]."
+        out[pre + "d"] = float(d[i])
+        out[pre + "F"] = float(F[i])
+        out[pre + "p_p"] = float(pp[i])
+        out[pre + "p_n"] = float(pn[i])
+        out[pre + "theta_A"] = float(thA[i])
+        out[pre + "theta_B"] = float(thB[i])
+    names = output_names()
+    if set(names) != set(out):
+        raise RuntimeError(f"output set mismatch with modelDescription: "
+                           f"missing {set(names) - set(out)}, extra {set(out) - set(names)}")
+    return {n: out[n] for n in names}
+
+
+def ode_jacobian(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None):
+    """Approximate Jacobian d(dx)/dx for the implicit integrator's Newton iteration.
+
+    Exact for the leg/pneumatic rows; for the d_ddot rows it keeps the stiff rod coupling
+    M*^-1 (k_rod, c_rod) and neglects the (non-stiff) dependence of M*, C*, G*, Q_ext* on d and
+    d_dot.  It only affects Newton convergence, not the converged solution or its error control
+    (tests/test_reference_selfcheck.py compares it with a finite-difference Jacobian)."""
+    from .dynamics import joint_space
+    X = _legs_view(x)
+    p_d, x_pos, x_pos_dot, d, d_dot = X.T
+    u = np.broadcast_to(np.asarray(u, dtype=float), (N_LEGS,))
+    q, Jq = _fk(params, d, _fk_guess(params, X, pose_guess), check_singular=False)
+    js = joint_space(params, q, d_dot, F_ext, M_ext, Jq)
+    Minv = np.linalg.inv(js["M_star"])
+    k, c, A, Mp = params["k_rod"], params["c_rod"], params["A_pn"], params["M_p"]
+    dfr = legs.friction_slope(params, x_pos_dot)
+    dsx, dsv = legs.end_stop_slopes(params, x_pos, x_pos_dot)
+    a_pd, a_x, a_xd = legs.pressure_rate_slopes(params, p_d, x_pos, x_pos_dot, u)
+    Jac = np.zeros((N_LEGS, 5, N_LEGS, 5))          # Jac[i, k, j, l] = d dx[5i+k] / d x[5j+l]
+    I = np.arange(N_LEGS)
+    Jac[I, P_D, I, P_D] = a_pd
+    Jac[I, P_D, I, X_POS] = a_x
+    Jac[I, P_D, I, X_POS_DOT] = a_xd
+    Jac[I, X_POS, I, X_POS_DOT] = 1.0
+    Jac[I, X_POS_DOT, I, P_D] = A / Mp
+    Jac[I, X_POS_DOT, I, X_POS] = (-k + dsx) / Mp
+    Jac[I, X_POS_DOT, I, X_POS_DOT] = (-dfr - c + dsv) / Mp
+    Jac[I, X_POS_DOT, I, D] = k / Mp
+    Jac[I, X_POS_DOT, I, D_DOT] = c / Mp
+    Jac[I, D, I, D_DOT] = 1.0
+    Jac[:, D_DOT, :, X_POS] = Minv * k
+    Jac[:, D_DOT, :, X_POS_DOT] = Minv * c
+    Jac[:, D_DOT, :, D] = -Minv * k
+    Jac[:, D_DOT, :, D_DOT] = -Minv * c
+    Jac = Jac.reshape(N_STATES, N_STATES)
+    return Jac, q, js["J_q"]

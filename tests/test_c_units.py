@@ -1,0 +1,58 @@
+"""The C physics' own unit tests (tests/c/test_physics.c) and the FMI glue (through the
+benchmark harness, which runs the full instantiate/initialise/evaluate/free sequence), built
+with AddressSanitizer + UBSan, and the release build under valgrind memcheck."""
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _passed_line(out):
+    m = re.search(r"^(\d+) passed, (\d+) failed$", out, re.M)
+    assert m, out
+    return int(m.group(1)), int(m.group(2))
+
+
+@pytest.fixture(scope="module")
+def asan_build():
+    build = ROOT / "build" / "asan"
+    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--sanitize", "--build-dir", str(build)],
+                   check=True, capture_output=True)
+    return build
+
+
+def _run(cmd, **env):
+    e = dict(os.environ, **env)
+    return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, env=e)
+
+
+def test_physics_unit_tests_clean_under_asan_ubsan(asan_build):
+    r = _run([asan_build / "test_physics"], ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
+             UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    assert r.returncode == 0, r.stdout + r.stderr
+    passed, failed = _passed_line(r.stdout)
+    assert failed == 0 and passed > 1000
+    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
+
+
+def test_fmi_glue_clean_under_asan_ubsan(asan_build):
+    r = _run([asan_build / "bench_derivatives", 3000], ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
+             UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "ns per call (3000 calls" in r.stdout
+    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
+@pytest.mark.parametrize("prog,args", [("test_physics", []), ("bench_derivatives", ["500"])])
+def test_clean_under_valgrind(fmu_path, prog, args):
+    exe = ROOT / "build" / "release" / prog
+    r = _run(["valgrind", "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect",
+              "-q", exe, *args])
+    assert r.returncode == 0, r.stdout + r.stderr
