@@ -11,6 +11,8 @@ setup_system() {
   local missing=()
   command -v gcc >/dev/null || missing+=(gcc)
   [ -x /usr/bin/cmake ] || command -v cmake >/dev/null || missing+=(cmake)
+  command -v valgrind >/dev/null || missing+=(valgrind)
+  command -v nm >/dev/null || missing+=(binutils)
   if [ ${#missing[@]} -gt 0 ]; then
     if [ "$(id -u)" = 0 ]; then
       apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"

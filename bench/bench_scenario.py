@@ -32,15 +32,12 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-for p in (ROOT, ROOT / "examples"):
+for p in (ROOT, ROOT / "examples", ROOT / "tests"):
     if str(p) not in sys.path:
         sys.path.insert(0, str(p))
 
 import default_scenario as ds  # noqa: E402
-
-INPUT_NAMES = ([f"u[{i}]" for i in range(1, 7)] + [f"F_ext[{k}]" for k in (1, 2, 3)]
-               + [f"M_ext[{k}]" for k in (1, 2, 3)])
-
+from harness import INPUT_NAMES, held_input_signal  # noqa: E402  (shared with the tests)
 
 def closed_loop_voltages(duration):
     """Run the closed loop; returns (t_grid, U[n, 6], recorded closed-loop result, metrics)."""
@@ -49,19 +46,6 @@ def closed_loop_voltages(duration):
     rec = res["result"]
     U = np.column_stack([rec[f"u[{i}]"] for i in range(1, 7)])
     return rec["time"].copy(), U, rec, res
-
-
-def held_input_signal(t, inputs):
-    """fmpy input table holding row k of ``inputs`` (n x 12) on [t_k, t_k+1): the time point
-    t_k (k >= 1) appears twice, first with row k-1, then with row k (an input event)."""
-    n = len(t)
-    idx_t = np.repeat(np.arange(n), 2)[1:]          # 0, 1, 1, 2, 2, ..., n-1, n-1
-    idx_u = np.repeat(np.arange(n), 2)[:-1]         # 0, 0, 1, 1, ..., n-2, n-1
-    sig = np.zeros(len(idx_t), dtype=[("time", np.float64)] + [(nm, np.float64) for nm in INPUT_NAMES])
-    sig["time"] = t[idx_t]
-    for j, nm in enumerate(INPUT_NAMES):
-        sig[nm] = inputs[idx_u, j]
-    return sig
 
 
 def replay_fmpy(fmu_path, t, inputs, rtol):
