@@ -1,0 +1,58 @@
+"""ModelStructure dependencies are the model's true sparsity: perturb each state and input and
+see which derivatives and outputs move. Declared-but-absent dependencies make importers slower;
+missing ones make them wrong (a Jacobian entry treated as zero)."""
+import numpy as np
+from fmpy import read_model_description
+
+from harness import INPUT_NAMES, Instance
+
+
+def test_declared_dependencies_are_exactly_the_observed_ones(fmu_path):
+    md = read_model_description(str(fmu_path))
+    inst = Instance(fmu_path)
+    # a generic operating point: moving, deflected rods, pressures off equilibrium, tilted
+    inst.initialize(params={"pose0.gamma": 0.1, "pose0.beta": -0.05, "c_B[1]": 0.02})
+    x0 = inst.states()
+    rng = np.random.default_rng(7)
+    x0[2::5] += rng.uniform(-0.05, 0.05, 6)
+    x0[4::5] += rng.uniform(-0.05, 0.05, 6)
+    x0[0::5] += rng.uniform(-1e4, 1e4, 6)
+    u0 = np.r_[rng.uniform(-2, 2, 6), rng.uniform(-20, 20, 6)]
+    inst.set_named(dict(zip(INPUT_NAMES, u0)))
+    inst.set_states(x0)
+
+    states = [d.variable.derivative for d in md.derivatives]
+    knowns = states + [v for v in md.modelVariables if v.causality == "input"]
+    unknowns = [(u.variable, u.dependencies) for u in md.derivatives + md.outputs]
+    names = [u.name for u, _ in unknowns]
+
+    def evaluate():
+        return np.array(inst.get(*names))
+
+    def at(x, u):
+        inst.set_states(x)
+        inst.set_named(dict(zip(INPUT_NAMES, u)))
+        return evaluate()
+
+    # Forward kinematics is warm-started from the previous pose and stops at 1e-12 m, so a
+    # value carries a little noise from the evaluation history. Measure that floor (base point
+    # re-evaluated after every perturbation) and count a dependency only well above it.
+    base = at(x0, u0)
+    deltas, noise = [], np.zeros_like(base)
+    for k, var in enumerate(knowns):
+        x, u = x0.copy(), u0.copy()
+        if k < 30:
+            x[k] += {"p_d": 1e3, "x_pos": 1e-5, "d": 1e-5}.get(var.name.split(".")[-1], 1e-3)
+        else:
+            u[k - 30] += 0.1
+        deltas.append(np.abs(at(x, u) - base))
+        noise = np.maximum(noise, np.abs(at(x0, u0) - base))
+    floor = 100 * noise + 1e-13 * np.abs(base)
+    observed = {n: {var.name for var, dlt in zip(knowns, deltas) if dlt[j] > floor[j]}
+                for j, n in enumerate(names)}
+    inst.set_states(x0)
+    inst.set_named(dict(zip(INPUT_NAMES, u0)))
+    for u, deps in unknowns:
+        declared = {d.name for d in deps}
+        assert observed[u.name] == declared, (u.name, sorted(observed[u.name] ^ declared))
+    inst.free()
