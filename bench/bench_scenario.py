@@ -62,23 +62,13 @@ def replay_fmpy(fmu_path, t, inputs, rtol):
 
 
 def replay_own_loop(fmu_path, t, inputs, rtol):
-    """Same replay through default_scenario's CVODE loop (re-initialised at every sample)."""
+    """Same replay through stewartpneumatic.simulate_held (CVODE re-initialised at every sample
+    and at every state event), the driver the default scenario uses."""
+    from stewartpneumatic import simulate_held
+
     t0 = time.perf_counter()
-    plant = ds._Plant(fmu_path, rtol=rtol)
-    try:
-        vz, vg = plant.vr["pose.z"], plant.vr["pose.gamma"]
-        z = np.empty(len(t))
-        g = np.empty(len(t))
-        tt = 0.0
-        for k in range(len(t)):
-            if k > 0:
-                tt = plant.advance(tt, t[k])
-            z[k], g[k] = plant.get([vz, vg])
-            if k < len(t) - 1:
-                plant.set_u(tt, inputs[k, :6])
-    finally:
-        plant.close()
-    return {"z": z, "gamma": g, "wall": time.perf_counter() - t0}
+    r = simulate_held(t, inputs, ["pose.z", "pose.gamma"], rtol=rtol, fmu_path=fmu_path, logging_on=False)
+    return {"z": r["pose.z"], "gamma": r["pose.gamma"], "wall": time.perf_counter() - t0}
 
 
 def replay_reference(t, inputs, rtol, method):

@@ -27,22 +27,19 @@ Jacobian of s. 3.  Each leg has its own discrete controller, sampled at 1 kHz, s
 (d_ref_dot is analytic, so the D-on-measurement + Kd d_ref_dot pair is kick-free; gains and
 their justification: class Gains.)
 
-The plant is an FMI 2.0 Model Exchange FMU, integrated with fmpy's SUNDIALS CVODE (BDF, rtol 1e-6,
-atol = rtol * nominal, exactly as fmpy.simulate_fmu sets it up).  The loop is our own (not
-simulate_fmu(step_finished=...)): simulate_fmu does not re-initialise CVODE when a callback
-changes an input, so the integrator would carry a multistep history (and an internal step past
-the sample instant) across each input jump; here CVODE is re-initialised at every sample, which
-makes the zero-order hold exact.
+The plant is an FMI 2.0 Model Exchange FMU (default: exact stick-slip friction with state events),
+driven by stewartpneumatic.Plant: fmpy's FMU2Model and its SUNDIALS CVODE (BDF, rtol 1e-6,
+atol = rtol * nominal, as fmpy.simulate_fmu sets it up), with CVODE re-initialised at every
+sample (an exact zero-order hold) and at every state event (fmi2NewDiscreteStates in between).
+fmpy.simulate_fmu(step_finished=...) would not restart CVODE when the callback changes an input.
 
 Writes <out-dir>/default_scenario.csv and .png and prints RMS/peak tracking errors of z [mm] and
 roll [deg] (evaluated after the fade-in), the peak valve voltage and the wall time.
 """
 import argparse
 import math
-import shutil
 import subprocess
 import sys
-import tempfile
 import time as _time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -50,6 +47,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from stewartpneumatic import Plant  # noqa: E402  (exact zero-order hold, state events)
+
 FMU_PATH = ROOT / "dist" / "StewartPneumatic.fmu"
 DEFAULT_OUT_DIR = ROOT / "results"
 
@@ -198,82 +200,6 @@ def ensure_fmu(fmu_path=FMU_PATH):
     return fmu_path
 
 
-class _Plant:
-    """One Model Exchange instance of the FMU plus a CVODE integrator (fmpy's own classes)."""
-
-    def __init__(self, fmu_path, rtol=RTOL, start_values=None):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Model, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-        from fmpy.simulation import Input
-        from fmpy.sundials import CVodeSolver
-
-        self.tmpdir = tempfile.mkdtemp(prefix="sp_scenario_")
-        extract(str(fmu_path), self.tmpdir)
-        self.md = read_model_description(self.tmpdir)
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.start = {v.name: float(v.start) for v in self.md.modelVariables
-                      if v.causality == "parameter" and v.start is not None}
-        self.messages = []
-
-        def log(env, instance, status, category, message):
-            self.messages.append((int(status), category.decode(), message.decode()))
-
-        self._logger = fmi2CallbackLoggerTYPE(log)        # keep references alive
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = self._logger
-        self.fmu = FMU2Model(guid=self.md.guid, unzipDirectory=self.tmpdir,
-                             modelIdentifier=self.md.modelExchange.modelIdentifier,
-                             instanceName="default_scenario")
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
-        f = self.fmu
-        f.setupExperiment(startTime=0.0)
-        if start_values:
-            f.setReal([self.vr[k] for k in start_values], list(start_values.values()))
-            self.start.update(start_values)
-        f.enterInitializationMode()
-        f.exitInitializationMode()
-        more = True
-        while more:
-            more, terminate, *_ = f.newDiscreteStates()
-            if terminate:
-                raise RuntimeError("FMU requested termination at initialisation")
-        f.enterContinuousTimeMode()
-        self.nx = self.md.numberOfContinuousStates
-        self.solver = CVodeSolver(nx=self.nx, nz=self.md.numberOfEventIndicators,
-                                  get_x=f.getContinuousStates, set_x=f.setContinuousStates,
-                                  get_dx=f.getDerivatives, get_z=f.getEventIndicators,
-                                  get_nominals=f.getNominalsOfContinuousStates,
-                                  set_time=f.setTime, input=Input(f, self.md, None),
-                                  startTime=0.0, relativeTolerance=rtol)
-        self.u_vr = [self.vr[f"u[{i}]"] for i in range(1, N_LEGS + 1)]
-
-    def get(self, vrs):
-        return np.array(self.fmu.getReal(vrs))
-
-    def set_u(self, t, u):
-        """Hold u from t on: set the inputs and restart the integrator at t (exact ZOH)."""
-        self.fmu.setReal(self.u_vr, [float(v) for v in u])
-        self.solver.reset(t)
-
-    def advance(self, t, t_next):
-        _, _, t_reached = self.solver.step(t, t_next)
-        self.fmu.setTime(t_reached)
-        _, terminate = self.fmu.completedIntegratorStep()
-        if terminate:
-            raise RuntimeError(f"FMU requested termination at t = {t_reached}")
-        return t_reached
-
-    def close(self):
-        try:
-            self.fmu.terminate()
-        finally:
-            # only the instance: fmpy's freeLibrary passes the dlopen handle through an untyped
-            # ctypes call (see tests/harness.py); the library stays loaded until the process ends
-            self.fmu.fmi2FreeInstance(self.fmu.component)
-            del self.solver
-            shutil.rmtree(self.tmpdir, ignore_errors=True)
-
-
 def csv_columns():
     cols = ["time"]
     cols += [f"ref.{n}" for n in POSE_NAMES]
@@ -290,35 +216,36 @@ def simulate_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL)
     Row k holds the sample at t_k = k Ts: reference, measured outputs, and the voltage u_k that
     the controller computed from them and held on [t_k, t_k+1)."""
     gains = gains or Gains()
-    plant = _Plant(ensure_fmu(fmu_path), rtol=rtol)
+    plant = Plant(ensure_fmu(fmu_path), rtol=rtol, instance_name="default_scenario")
     try:
-        par = plant.start
+        par = {v.name: float(v.start) for v in plant.md.modelVariables
+               if v.causality == "parameter" and v.start is not None}
         u_max = par["u_max"]
         a, b = geometry(par)
         pose0 = np.array([par[f"pose0.{n}"] for n in POSE_NAMES])
-        out_vr = ([plant.vr[f"pose.{n}"] for n in POSE_NAMES]
-                  + [plant.vr[f"leg[{i}].d"] for i in range(1, N_LEGS + 1)]
-                  + [plant.vr[f"leg[{i}].F"] for i in range(1, N_LEGS + 1)])
+        out_names = ([f"pose.{n}" for n in POSE_NAMES] + [f"leg[{i}].d" for i in range(1, N_LEGS + 1)]
+                     + [f"leg[{i}].F" for i in range(1, N_LEGS + 1)])
+        u_names = [f"u[{i}]" for i in range(1, N_LEGS + 1)]
         n = int(round(duration / TS)) + 1
         t_grid = np.arange(n) * TS
         cols = csv_columns()
         data = np.empty((n, len(cols)))
-        y = plant.get(out_vr)
+        y = plant.get(out_names)
         pid = LegPID(gains, u_max, TS, y[6:12])
-        t = 0.0
         for k in range(n):
             tk = t_grid[k]
             if k > 0:
-                t = plant.advance(t, tk)
-                y = plant.get(out_vr)
+                plant.advance(tk)
+                y = plant.get(out_names)
             q_ref, q_ref_dot = reference_pose(tk, pose0)
             d_ref = ik(a, b, q_ref)[0]
             d_ref_dot = leg_rates(a, b, q_ref, q_ref_dot)
             u = pid.update(d_ref, d_ref_dot, y[6:12])
             data[k] = np.concatenate([[tk], q_ref, y[:6], d_ref, y[6:12], u, y[12:18]])
             if k < n - 1:
-                plant.set_u(t, u)
+                plant.set(dict(zip(u_names, u)))  # held on [t_k, t_k+1), CVODE restarted
         messages = list(plant.messages)
+
     finally:
         plant.close()
     rec = np.rec.fromarrays(data.T, dtype=[(c, np.float64) for c in cols])

@@ -39,7 +39,9 @@ typedef struct {
     double time;
 
     SP_Params P;
+    SP_IntParams IP;
     SP_Inputs in;
+    SP_Modes M; /* discrete state of the hybrid model */
     SP_Geometry G;
     double x[SP_NSTATES];
     SP_FKCache fk;
@@ -124,9 +126,11 @@ static void set_start_values(Instance *S) {
     for (size_t k = 0; k < SP_NUMBER_OF_VARIABLES; k++) {
         const SP_Var *v = &SP_VARS[k];
         if (v->kind == SP_VK_PARAM) *(double *)((char *)&S->P + v->pos) = v->start;
+        if (v->kind == SP_VK_IPARAM) *(int *)((char *)&S->IP + v->pos) = (int)v->start;
         if (v->kind == SP_VK_INPUT) *(double *)((char *)&S->in + v->pos) = v->start;
     }
     memset(S->x, 0, sizeof S->x);
+    memset(&S->M, 0, sizeof S->M);
     S->fk.valid = 0;
     S->init_valid = 0;
     S->ev_valid = 0;
@@ -149,11 +153,13 @@ static const SP_Var *find_var(fmi2ValueReference vr) {
 static fmi2Status ensure_initial(Instance *S, const char *fn) {
     if (S->mode != MODE_INIT || S->init_valid) return fmi2OK;
     SP_Msg msg;
-    if (sp_check_params(&S->P, &msg) != SP_OK) return fail(S, fmi2Error, fn, "%s", msg.text);
+    if (sp_check_params(&S->P, &msg) != SP_OK || sp_check_int_params(&S->IP, &msg) != SP_OK)
+        return fail(S, fmi2Error, fn, "%s", msg.text);
     sp_geometry(&S->P, &S->G);
     S->fk.valid = 0;
     if (sp_initial_state(&S->P, &S->G, &S->in, S->x, &S->fk, &msg) != SP_OK)
         return fail(S, fmi2Error, fn, "%s", msg.text);
+    sp_initial_modes(&S->P, &S->IP, S->x, &S->M);
     S->init_valid = 1;
     S->ev_valid = 0;
     return fmi2OK;
@@ -164,7 +170,7 @@ static fmi2Status ensure_eval(Instance *S, const char *fn) {
     fmi2Status st = ensure_initial(S, fn);
     if (st != fmi2OK) return st;
     if (!S->ev_valid) {
-        S->ev_status = sp_eval(&S->P, &S->G, &S->in, S->x, &S->fk, &S->ev, &S->ev_msg);
+        S->ev_status = sp_eval(&S->P, &S->IP, &S->G, &S->M, &S->in, S->x, &S->fk, &S->ev, &S->ev_msg);
         S->ev_valid = 1;
     }
     if (S->ev_status != SP_OK) return fail(S, fmi2Discard, fn, "%s", S->ev_msg.text);
@@ -344,6 +350,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             if ((st = ensure_eval(S, "fmi2GetReal")) != fmi2OK) return st;
             value[k] = *(const double *)((const char *)&S->ev.out + v->pos);
             break;
+        default: return fail(S, fmi2Error, "fmi2GetReal", "%s is not a Real variable", v->name);
         }
     }
     return fmi2OK;
@@ -357,6 +364,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (size_t k = 0; k < nvr; k++) {
         const SP_Var *v = find_var(vr[k]);
         if (!v) return fail(S, fmi2Error, "fmi2SetReal", "unknown value reference %u", vr[k]);
+        if (v->kind == SP_VK_IPARAM || v->kind == SP_VK_STUCK)
+            return fail(S, fmi2Error, "fmi2SetReal", "%s is not a Real variable", v->name);
         if (v->kind != SP_VK_PARAM && v->kind != SP_VK_INPUT)
             return fail(S, fmi2Error, "fmi2SetReal", "%s is calculated by the model and cannot be set",
                         v->name);
@@ -380,20 +389,80 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return fmi2OK;
 }
 
-/* The model has Real variables only. */
-#define NO_VARIABLES_OF_TYPE(fn, T, allowed)                                                    \
-    fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) {       \
-        BEGIN(#fn, allowed)                                                                      \
-        (void)value;                                                                             \
-        if (nvr == 0) return fmi2OK;                                                             \
-        return fail(S, fmi2Error, #fn, "unknown value reference %u", vr ? vr[0] : 0u);           \
+static const SP_Var *find_kind(Instance *S, const char *fn, fmi2ValueReference vr, SP_VarKind kind,
+                               const char *type) {
+    const SP_Var *v = find_var(vr);
+    if (!v) fail(S, fmi2Error, fn, "unknown value reference %u", vr);
+    else if (v->kind != kind) fail(S, fmi2Error, fn, "%s is not an %s variable of this kind", v->name, type);
+    else return v;
+    return NULL;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    BEGIN("fmi2GetInteger", MODE_AFTER_INST)
+    if (nvr > 0 && (!vr || !value)) return fail(S, fmi2Error, "fmi2GetInteger", "NULL argument");
+    for (size_t k = 0; k < nvr; k++) {
+        const SP_Var *v = find_kind(S, "fmi2GetInteger", vr[k], SP_VK_IPARAM, "Integer");
+        if (!v) return fmi2Error;
+        value[k] = *(const int *)((const char *)&S->IP + v->pos);
     }
-NO_VARIABLES_OF_TYPE(fmi2GetInteger, fmi2Integer, MODE_AFTER_INST)
-NO_VARIABLES_OF_TYPE(fmi2GetBoolean, fmi2Boolean, MODE_AFTER_INST)
-NO_VARIABLES_OF_TYPE(fmi2GetString, fmi2String, MODE_AFTER_INST)
-NO_VARIABLES_OF_TYPE(fmi2SetInteger, const fmi2Integer, MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
-NO_VARIABLES_OF_TYPE(fmi2SetBoolean, const fmi2Boolean, MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
-NO_VARIABLES_OF_TYPE(fmi2SetString, const fmi2String, MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    BEGIN("fmi2SetInteger", MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
+    if (nvr > 0 && (!vr || !value)) return fail(S, fmi2Error, "fmi2SetInteger", "NULL argument");
+    for (size_t k = 0; k < nvr; k++) {
+        const SP_Var *v = find_kind(S, "fmi2SetInteger", vr[k], SP_VK_IPARAM, "Integer parameter");
+        if (!v) return fmi2Error;
+        if (!(S->mode & (MODE_INSTANTIATED | MODE_INIT)))
+            return fail(S, fmi2Error, "fmi2SetInteger",
+                        "%s is a fixed parameter: it can only be set before initialization ends", v->name);
+    }
+    for (size_t k = 0; k < nvr; k++) *(int *)((char *)&S->IP + find_var(vr[k])->pos) = value[k];
+    if (nvr > 0) {
+        S->ev_valid = 0;
+        S->init_valid = 0;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    BEGIN("fmi2GetBoolean", MODE_AFTER_INST)
+    if (nvr > 0 && (!vr || !value)) return fail(S, fmi2Error, "fmi2GetBoolean", "NULL argument");
+    fmi2Status st = ensure_initial(S, "fmi2GetBoolean");
+    if (st != fmi2OK) return st;
+    for (size_t k = 0; k < nvr; k++) {
+        const SP_Var *v = find_kind(S, "fmi2GetBoolean", vr[k], SP_VK_STUCK, "Boolean");
+        if (!v) return fmi2Error;
+        value[k] = (S->IP.frictionModel == SP_FRICTION_STICK_SLIP && S->M.slip[v->pos] == 0) ? fmi2True : fmi2False;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    BEGIN("fmi2SetBoolean", MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    const SP_Var *v = vr ? find_var(vr[0]) : NULL;
+    if (!v) return fail(S, fmi2Error, "fmi2SetBoolean", "unknown value reference %u", vr ? vr[0] : 0u);
+    return fail(S, fmi2Error, "fmi2SetBoolean", "%s is calculated by the model and cannot be set", v->name);
+}
+
+/* The model has no String variables. */
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    BEGIN("fmi2GetString", MODE_AFTER_INST)
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    return fail(S, fmi2Error, "fmi2GetString", "unknown value reference %u", vr ? vr[0] : 0u);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    BEGIN("fmi2SetString", MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
+    (void)value;
+    if (nvr == 0) return fmi2OK;
+    return fail(S, fmi2Error, "fmi2SetString", "unknown value reference %u", vr ? vr[0] : 0u);
+}
 
 /* ---- FMU state, directional derivatives: not offered by this version ---------------------- */
 
@@ -454,10 +523,21 @@ fmi2Status fmi2EnterEventMode(fmi2Component c) {
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     BEGIN("fmi2NewDiscreteStates", MODE_EVENT)
     if (!info) return fail(S, fmi2Error, "fmi2NewDiscreteStates", "NULL argument");
+    /* docs/model.md 7.4: the sweep iterates to a consistent set of modes itself. */
+    SP_ModeChange ch[SP_MAX_CHANGES];
+    int states_changed = 0;
+    int n = sp_update_modes(&S->P, &S->IP, S->x, &S->M, ch, &states_changed);
+    static const char *const KIND[] = {"sticks", "breaks away", "reverses without sticking",
+                                       "touches its lower end stop", "leaves its lower end stop",
+                                       "touches its upper end stop", "leaves its upper end stop"};
+    for (int k = 0; k < n && k < SP_MAX_CHANGES; k++)
+        log_msg(S, fmi2OK, LOG_EVENTS, "t = %.9g s: piston of leg %d %s (applied force %.6g N)", S->time,
+                ch[k].leg + 1, KIND[ch[k].kind], ch[k].F_app);
+    if (n > 0 || states_changed) S->ev_valid = 0;
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
-    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = states_changed ? fmi2True : fmi2False;
     info->nextEventTimeDefined = fmi2False;
     info->nextEventTime = 0.0;
     return fmi2OK;
@@ -517,10 +597,12 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real ei[], size_t ni) {
     BEGIN("fmi2GetEventIndicators", MODE_AFTER_INST)
-    (void)ei;
-    if (ni != 0)
-        return fail(S, fmi2Error, "fmi2GetEventIndicators", "expected 0 event indicators, got %u",
-                    (unsigned)ni);
+    if (ni != SP_NEVENTS || !ei)
+        return fail(S, fmi2Error, "fmi2GetEventIndicators", "expected %d event indicators, got %u",
+                    SP_NEVENTS, (unsigned)ni);
+    fmi2Status st = ensure_eval(S, "fmi2GetEventIndicators");
+    if (st != fmi2OK) return st;
+    memcpy(ei, S->ev.z, sizeof S->ev.z);
     return fmi2OK;
 }
 

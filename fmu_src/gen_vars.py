@@ -18,7 +18,7 @@ import xml.etree.ElementTree as ET
 
 STATES = ["p_d", "x_pos", "x_pos_dot", "d", "d_dot"]
 POSE = ["x", "y", "z", "alpha", "beta", "gamma"]
-LEG_OUTPUTS = ["F", "p_p", "p_n", "theta_A", "theta_B"]
+LEG_OUTPUTS = ["F", "p_p", "p_n", "theta_A", "theta_B", "F_fr"]
 
 
 def fail(msg):
@@ -29,8 +29,19 @@ def c_double(x):
     return repr(float(x))
 
 
-def classify(name, causality):
+def classify(name, causality, vtype):
     """Return (kind, C expression for the position) of a variable name."""
+    if vtype == "Integer":
+        if causality != "parameter" or not re.fullmatch(r"\w+", name):
+            fail(f"Integer variable {name}: only plain Integer parameters are supported")
+        return "SP_VK_IPARAM", f"offsetof(SP_IntParams, {name})"
+    if vtype == "Boolean":
+        m = re.fullmatch(r"leg\[(\d)\]\.stuck", name)
+        if not m or causality != "output":
+            fail(f"Boolean variable {name}: only the leg[i].stuck outputs are supported")
+        return "SP_VK_STUCK", str(int(m.group(1)) - 1)
+    if vtype != "Real":
+        fail(f"{name}: type {vtype} is not supported")
     m = re.fullmatch(r"der\(leg\[(\d)\]\.(\w+)\)", name)
     if m and m.group(2) in STATES:
         return "SP_VK_DERIV", f"SP_IDX({int(m.group(1)) - 1}, {STATES.index(m.group(2))})"
@@ -73,17 +84,17 @@ def main(xml_path, out_path):
     for index, sv in enumerate(svs, start=1):
         name, vr = sv.get("name"), int(sv.get("valueReference"))
         causality = sv.get("causality", "local")
-        real = sv.find("Real")
+        real = next(iter(sv), None)  # the type element: Real, Integer or Boolean
         if real is None:
-            fail(f"{name}: only Real variables are supported by this generator")
+            fail(f"{name}: no type element")
         if vr in vrs:
             fail(f"duplicate value reference {vr} ({name})")
         vrs.add(vr)
-        kind, pos = classify(name, causality)
+        kind, pos = classify(name, causality, real.tag)
         counts[kind] = counts.get(kind, 0) + 1
         start = real.get("start")
         nominal = real.get("nominal", "1.0")
-        if kind in ("SP_VK_PARAM", "SP_VK_INPUT") and start is None:
+        if kind in ("SP_VK_PARAM", "SP_VK_IPARAM", "SP_VK_INPUT") and start is None:
             fail(f"{name} needs a start value")
         if kind == "SP_VK_STATE":
             state_index_of_var[index] = pos
@@ -116,8 +127,13 @@ def main(xml_path, out_path):
     w("#include <stddef.h>\n\n#include \"physics.h\"\n")
     w(f'#define SP_MODEL_GUID "{guid}"')
     w(f"#define SP_NUMBER_OF_VARIABLES {len(rows)}\n")
-    w("typedef enum { SP_VK_PARAM, SP_VK_INPUT, SP_VK_STATE, SP_VK_DERIV, SP_VK_OUTPUT } SP_VarKind;\n")
-    w("/* pos: byte offset into SP_Params / SP_Inputs / SP_Outputs, or the state index. */")
+    w("typedef enum {\n    SP_VK_PARAM,  /* Real parameter: pos = offset in SP_Params */\n"
+      "    SP_VK_IPARAM, /* Integer parameter: pos = offset in SP_IntParams */\n"
+      "    SP_VK_INPUT,  /* Real input: pos = offset in SP_Inputs */\n"
+      "    SP_VK_STATE,  /* continuous state: pos = state index */\n"
+      "    SP_VK_DERIV,  /* state derivative: pos = state index */\n"
+      "    SP_VK_OUTPUT, /* Real output: pos = offset in SP_Outputs */\n"
+      "    SP_VK_STUCK   /* Boolean output leg[i].stuck: pos = leg index */\n} SP_VarKind;\n")
     w("typedef struct {\n    unsigned vr;\n    SP_VarKind kind;\n    size_t pos;\n    const char *name;\n"
       "    double start;\n} SP_Var;\n")
     w("/* Sorted by value reference. */")
@@ -132,6 +148,10 @@ def main(xml_path, out_path):
     for struct, kind in checks:
         w(f"/* every field of {struct} is a variable of modelDescription.xml */")
         w(f"typedef char sp_check_{struct}[(sizeof({struct}) == {counts.get(kind, 0)} * sizeof(double)) ? 1 : -1];")
+    w("/* every field of SP_IntParams is an Integer parameter */")
+    w(f"typedef char sp_check_SP_IntParams[(sizeof(SP_IntParams) == {counts.get('SP_VK_IPARAM', 0)} * sizeof(int)) ? 1 : -1];")
+    w(f"typedef char sp_check_stuck[({counts.get('SP_VK_STUCK', 0)} == SP_NLEGS) ? 1 : -1];")
+    w(f"typedef char sp_check_events[({root.get('numberOfEventIndicators', '0')} == SP_NEVENTS) ? 1 : -1];")
     w(f"typedef char sp_check_states[({counts.get('SP_VK_STATE', 0)} == SP_NSTATES) ? 1 : -1];")
     w("\n#endif")
     with open(out_path, "w") as f:

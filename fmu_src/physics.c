@@ -214,17 +214,117 @@ double sp_friction_smooth(const SP_Params *P, double v) {
     return P->b * v + (P->F_c0 + (P->F_s0 - P->F_c0) * exp(-w * w)) * tanh(v / P->v_eps);
 }
 
-double sp_end_stop(const SP_Params *P, double x_pos, double x_pos_dot) {
-    double stroke = P->d_max - P->d_min;
-    if (x_pos < 0) {
+double sp_end_stop(const SP_Params *P, int lower, int upper, double x_pos, double x_pos_dot) {
+    /* Penalty contact, compressive only, active while its contact flag is set (7.2). */
+    double stroke = P->d_max - P->d_min, F = 0.0;
+    if (lower) {
         double f = P->k_stop * (-x_pos) - P->c_stop * x_pos_dot;
-        return f > 0 ? f : 0.0;
+        if (f > 0) F += f;
     }
-    if (x_pos > stroke) {
+    if (upper) {
         double f = P->k_stop * (x_pos - stroke) + P->c_stop * x_pos_dot;
-        return f > 0 ? -f : 0.0;
+        if (f > 0) F -= f;
     }
-    return 0.0;
+    return F;
+}
+
+/* ---- hybrid model: stick-slip and contact modes (docs/model.md section 7) --------------- */
+
+SP_Status sp_check_int_params(const SP_IntParams *IP, SP_Msg *msg) {
+    if (IP->frictionModel != SP_FRICTION_SMOOTH && IP->frictionModel != SP_FRICTION_STICK_SLIP) {
+        set_msg(msg, "invalid parameter frictionModel: %d is not 1 (smooth) or 2 (stick-slip)",
+                IP->frictionModel);
+        return SP_BAD_PARAM;
+    }
+    return SP_OK;
+}
+
+double sp_applied_force(const SP_Params *P, const SP_Modes *M, int i, const double x[SP_NSTATES]) {
+    /* everything on the piston but friction, at x_pos_dot = 0 (7.1) */
+    double p_d = x[SP_IDX(i, SP_K_P_D)], xp = x[SP_IDX(i, SP_K_X_POS)];
+    double d = x[SP_IDX(i, SP_K_D)], dd = x[SP_IDX(i, SP_K_D_DOT)];
+    return P->A_pn * p_d - P->k_rod * (P->d_min + xp - d) + P->c_rod * dd +
+           sp_end_stop(P, M->lower[i], M->upper[i], xp, 0.0);
+}
+
+/* decide(F_app) at zero velocity: 0 (stuck) below the breakaway force, else the slip direction */
+static int decide(const SP_Params *P, double F_app) {
+    if (fabs(F_app) < P->F_s0) return 0;
+    return F_app > 0 ? 1 : -1;
+}
+
+static void record(SP_ModeChange *changes, int n, int leg, SP_EventKind kind, double F_app) {
+    if (n < SP_MAX_CHANGES) {
+        changes[n].leg = leg;
+        changes[n].kind = kind;
+        changes[n].F_app = F_app;
+    }
+}
+
+int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M,
+                    SP_ModeChange changes[SP_MAX_CHANGES], int *states_changed) {
+    const double stroke = P->d_max - P->d_min;
+    int n = 0;
+    for (int sweep = 0; sweep < 10; sweep++) {
+        int changed = 0;
+        for (int i = 0; i < SP_NLEGS; i++) {
+            double xp = x[SP_IDX(i, SP_K_X_POS)], v = x[SP_IDX(i, SP_K_X_POS_DOT)];
+            /* 1. contact flags; at exactly the stop position the velocity decides */
+            if (!M->lower[i] && (xp < 0 || (xp == 0 && v < 0))) {
+                M->lower[i] = 1;
+                record(changes, n++, i, SP_EV_LOWER_ON, 0.0);
+                changed = 1;
+            } else if (M->lower[i] && (xp > 0 || (xp == 0 && v > 0))) {
+                M->lower[i] = 0;
+                record(changes, n++, i, SP_EV_LOWER_OFF, 0.0);
+                changed = 1;
+            }
+            if (!M->upper[i] && (xp > stroke || (xp == stroke && v > 0))) {
+                M->upper[i] = 1;
+                record(changes, n++, i, SP_EV_UPPER_ON, 0.0);
+                changed = 1;
+            } else if (M->upper[i] && (xp < stroke || (xp == stroke && v < 0))) {
+                M->upper[i] = 0;
+                record(changes, n++, i, SP_EV_UPPER_OFF, 0.0);
+                changed = 1;
+            }
+            if (IP->frictionModel != SP_FRICTION_STICK_SLIP) continue;
+            /* 2. friction modes */
+            double F_app = sp_applied_force(P, M, i, x);
+            if (M->slip[i] == 0) {
+                int s = decide(P, F_app);
+                if (s != 0) { /* breakaway at F_s0 */
+                    M->slip[i] = s;
+                    record(changes, n++, i, SP_EV_BREAKAWAY, F_app);
+                    changed = 1;
+                }
+            } else if (M->slip[i] * v <= 0) { /* the velocity reached zero */
+                if (v != 0) {
+                    x[SP_IDX(i, SP_K_X_POS_DOT)] = 0.0;
+                    *states_changed = 1;
+                }
+                int s = decide(P, F_app);
+                if (s != M->slip[i]) {
+                    record(changes, n++, i, s == 0 ? SP_EV_STICK : SP_EV_REVERSAL, F_app);
+                    M->slip[i] = s;
+                    changed = 1;
+                }
+            }
+        }
+        if (!changed) break;
+    }
+    return n;
+}
+
+void sp_initial_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M) {
+    SP_ModeChange changes[SP_MAX_CHANGES];
+    int states_changed = 0;
+    memset(M, 0, sizeof *M); /* stuck, no contact */
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double v = x[SP_IDX(i, SP_K_X_POS_DOT)];
+        if (v != 0) M->slip[i] = v > 0 ? 1 : -1;
+    }
+    sp_update_modes(P, IP, x, M, changes, &states_changed);
 }
 
 /* ---- platform --------------------------------------------------------------------------- */
@@ -288,8 +388,9 @@ SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_In
     return SP_OK;
 }
 
-SP_Status sp_eval(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
-                  const double x[SP_NSTATES], SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg) {
+SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
+                  const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
+                  SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg) {
     const double stroke = P->d_max - P->d_min;
     double d[SP_NLEGS], d_dot[SP_NLEGS];
     for (int i = 0; i < SP_NLEGS; i++) {
@@ -349,12 +450,27 @@ SP_Status sp_eval(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
         if (V > P->u_max) V = P->u_max;
         if (V < -P->u_max) V = -P->u_max;
         double F = P->k_rod * (P->d_min + xp - d[i]) + P->c_rod * (xpd - d_dot[i]);
-        double Ffr = sp_friction_smooth(P, xpd);
-        double Fstop = sp_end_stop(P, xp, xpd);
+        double Fstop = sp_end_stop(P, M->lower[i], M->upper[i], xp, xpd);
+        /* event indicators (7.3): positive while the mode holds */
+        ev->F_app[i] = sp_applied_force(P, M, i, x);
+        int stick_slip = IP->frictionModel == SP_FRICTION_STICK_SLIP;
+        if (!stick_slip) ev->z[3 * i] = 1.0;
+        else if (M->slip[i] == 0) ev->z[3 * i] = P->F_s0 - fabs(ev->F_app[i]);
+        else ev->z[3 * i] = M->slip[i] * xpd;
+        ev->z[3 * i + 1] = M->lower[i] ? -xp : xp;
+        ev->z[3 * i + 2] = M->upper[i] ? xp - stroke : stroke - xp;
         ev->dx[SP_IDX(i, SP_K_P_D)] = -P->gamma1 * P->A_pn * (p_p / v_p + p_n / v_n) * xpd +
                                      P->gamma1 * P->R_g * P->T_s * P->k_v * V * (1 / v_p + 1 / v_n);
         ev->dx[SP_IDX(i, SP_K_X_POS)] = xpd;
-        ev->x_pos_ddot[i] = (P->A_pn * p_d - Ffr - F + Fstop) / P->M_p;
+        if (stick_slip && M->slip[i] == 0) {
+            ev->x_pos_ddot[i] = 0.0; /* stuck: friction balances the applied force (eq. 51) */
+            ev->out.F_fr[i] = ev->F_app[i];
+        } else {
+            double Ffr = stick_slip ? P->b * xpd + P->F_c0 * M->slip[i] /* eqs. 49-50 */
+                                    : sp_friction_smooth(P, xpd);
+            ev->x_pos_ddot[i] = (P->A_pn * p_d - Ffr - F + Fstop) / P->M_p;
+            ev->out.F_fr[i] = Ffr;
+        }
         ev->dx[SP_IDX(i, SP_K_X_POS_DOT)] = ev->x_pos_ddot[i];
         ev->dx[SP_IDX(i, SP_K_D)] = d_dot[i];
         ev->out.F[i] = F;

@@ -14,6 +14,7 @@
 
 #define SP_NLEGS 6
 #define SP_NSTATES 30 /* per leg: p_d, x_pos, x_pos_dot, d, d_dot */
+#define SP_NEVENTS 18 /* per leg: friction, lower end stop, upper end stop (docs/model.md 7.3) */
 
 /* State index of quantity k (SP_K_*) of leg i (0-based), docs/model.md section 9. */
 #define SP_IDX(i, k) (5 * (i) + (k))
@@ -33,6 +34,31 @@ typedef struct {
     double pose0[6];                            /* initial pose x, y, z, alpha, beta, gamma */
 } SP_Params;
 
+/* Integer parameters of modelDescription.xml (checked like SP_Params). */
+typedef struct {
+    int frictionModel; /* SP_FRICTION_SMOOTH or SP_FRICTION_STICK_SLIP */
+} SP_IntParams;
+enum { SP_FRICTION_SMOOTH = 1, SP_FRICTION_STICK_SLIP = 2 };
+
+/* Discrete state of the hybrid model (docs/model.md section 7). */
+typedef struct {
+    int slip[SP_NLEGS];  /* 0: stuck, +1: slipping forwards, -1: slipping backwards */
+    int lower[SP_NLEGS]; /* in contact with the lower end stop (x_pos < 0) */
+    int upper[SP_NLEGS]; /* in contact with the upper end stop (x_pos > stroke) */
+} SP_Modes;
+
+/* One mode change at an event, for the log. */
+typedef enum {
+    SP_EV_STICK, SP_EV_BREAKAWAY, SP_EV_REVERSAL,
+    SP_EV_LOWER_ON, SP_EV_LOWER_OFF, SP_EV_UPPER_ON, SP_EV_UPPER_OFF
+} SP_EventKind;
+typedef struct {
+    int leg;
+    SP_EventKind kind;
+    double F_app; /* applied force at the change [N] */
+} SP_ModeChange;
+#define SP_MAX_CHANGES 64
+
 typedef struct {
     double u[SP_NLEGS]; /* valve command voltages [V] */
     double F_ext[3];    /* external force at the reference point, base frame [N] */
@@ -44,6 +70,7 @@ typedef struct {
     double vel[3];   /* velocity of the reference point, base frame [m/s] */
     double omega[3]; /* angular velocity, base frame [rad/s] */
     double F[SP_NLEGS], p_p[SP_NLEGS], p_n[SP_NLEGS], theta_A[SP_NLEGS], theta_B[SP_NLEGS];
+    double F_fr[SP_NLEGS]; /* friction force on the piston, opposing positive x_pos_dot */
 } SP_Outputs;
 
 /* Joint positions from the parameters (eqs. 2-8). */
@@ -86,6 +113,8 @@ typedef struct {
     double dx[SP_NSTATES];
     SP_Outputs out;
     double x_pos_ddot[SP_NLEGS];
+    double F_app[SP_NLEGS]; /* applied force on each piston at zero piston velocity (7.1) */
+    double z[SP_NEVENTS];   /* event indicators (7.3) */
     int fk_iterations;
 } SP_Eval;
 
@@ -101,10 +130,20 @@ SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double gue
                 double pose[6], SP_Kin *K, int *iterations, SP_Msg *msg);
 void sp_joint_angles(const SP_Kin *K, double theta_A[SP_NLEGS], double theta_B[SP_NLEGS]);
 double sp_friction_smooth(const SP_Params *P, double v);
-double sp_end_stop(const SP_Params *P, double x_pos, double x_pos_dot);
+double sp_end_stop(const SP_Params *P, int lower, int upper, double x_pos, double x_pos_dot);
+double sp_applied_force(const SP_Params *P, const SP_Modes *M, int leg, const double x[SP_NSTATES]);
+SP_Status sp_check_int_params(const SP_IntParams *IP, SP_Msg *msg);
 SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
                            double x[SP_NSTATES], SP_FKCache *cache, SP_Msg *msg);
-SP_Status sp_eval(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
-                  const double x[SP_NSTATES], SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
+/* Modes at the start: contact flags from the positions, pistons stuck where the force allows. */
+void sp_initial_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M);
+/* Event handling of docs/model.md 7.4: updates the modes (and x_pos_dot where a piston stops),
+ * records the changes and sets *states_changed when x was modified. Returns the number of
+ * changes. */
+int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M,
+                    SP_ModeChange changes[SP_MAX_CHANGES], int *states_changed);
+SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
+                  const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
+                  SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
 
 #endif

@@ -9,7 +9,7 @@
   license="BSD-2-Clause"
   generationTool="hand-maintained"
   variableNamingConvention="structured"
-  numberOfEventIndicators="0">
+  numberOfEventIndicators="18">
   <ModelExchange
     modelIdentifier="StewartPneumatic"
     canNotUseMemoryManagementFunctions="true"
@@ -45,7 +45,7 @@
     <Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>
   </UnitDefinitions>
   <LogCategories>
-    <Category name="logEvents" description="Events: initialisation, excursions beyond joint-angle limits and end stops"/>
+    <Category name="logEvents" description="Events: initialisation, stick-slip transitions, end-stop contacts"/>
     <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
     <Category name="logStatusDiscard" description="Calls that return fmi2Discard"/>
     <Category name="logStatusError" description="Calls that return fmi2Error"/>
@@ -674,6 +674,58 @@
     <ScalarVariable name="pose0.gamma" valueReference="340" description="Initial roll angle gamma" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="0.0"/>
     </ScalarVariable>
+    <!-- index 156 -->
+    <ScalarVariable name="frictionModel" valueReference="341" description="Friction model: 1 = smooth (tanh-regularised, Stribeck peak), 2 = exact stick-slip with state events (eqs. 49-52)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" max="2" start="2"/>
+    </ScalarVariable>
+    <!-- index 157 -->
+    <ScalarVariable name="leg[1].stuck" valueReference="225" description="Piston of leg 1 is stuck (static friction holds it; frictionModel = 2)" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 158 -->
+    <ScalarVariable name="leg[2].stuck" valueReference="235" description="Piston of leg 2 is stuck (static friction holds it; frictionModel = 2)" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 159 -->
+    <ScalarVariable name="leg[3].stuck" valueReference="245" description="Piston of leg 3 is stuck (static friction holds it; frictionModel = 2)" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 160 -->
+    <ScalarVariable name="leg[4].stuck" valueReference="255" description="Piston of leg 4 is stuck (static friction holds it; frictionModel = 2)" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 161 -->
+    <ScalarVariable name="leg[5].stuck" valueReference="265" description="Piston of leg 5 is stuck (static friction holds it; frictionModel = 2)" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 162 -->
+    <ScalarVariable name="leg[6].stuck" valueReference="275" description="Piston of leg 6 is stuck (static friction holds it; frictionModel = 2)" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 163 -->
+    <ScalarVariable name="leg[1].F_fr" valueReference="226" description="Seal friction force on the piston of leg 1, opposing positive x_pos_dot (stuck: the static friction that balances the applied force)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- index 164 -->
+    <ScalarVariable name="leg[2].F_fr" valueReference="236" description="Seal friction force on the piston of leg 2, opposing positive x_pos_dot (stuck: the static friction that balances the applied force)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- index 165 -->
+    <ScalarVariable name="leg[3].F_fr" valueReference="246" description="Seal friction force on the piston of leg 3, opposing positive x_pos_dot (stuck: the static friction that balances the applied force)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- index 166 -->
+    <ScalarVariable name="leg[4].F_fr" valueReference="256" description="Seal friction force on the piston of leg 4, opposing positive x_pos_dot (stuck: the static friction that balances the applied force)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- index 167 -->
+    <ScalarVariable name="leg[5].F_fr" valueReference="266" description="Seal friction force on the piston of leg 5, opposing positive x_pos_dot (stuck: the static friction that balances the applied force)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- index 168 -->
+    <ScalarVariable name="leg[6].F_fr" valueReference="276" description="Seal friction force on the piston of leg 6, opposing positive x_pos_dot (stuck: the static friction that balances the applied force)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -725,6 +777,18 @@
       <Unknown index="112" dependencies="63" dependenciesKind="dependent"/>
       <Unknown index="113" dependencies="16 26 36 46 56 66" dependenciesKind="dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="114" dependencies="16 26 36 46 56 66" dependenciesKind="dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="157" dependencies=""/>
+      <Unknown index="158" dependencies=""/>
+      <Unknown index="159" dependencies=""/>
+      <Unknown index="160" dependencies=""/>
+      <Unknown index="161" dependencies=""/>
+      <Unknown index="162" dependencies=""/>
+      <Unknown index="163" dependencies="13 14 15 16 17" dependenciesKind="dependent dependent dependent dependent dependent"/>
+      <Unknown index="164" dependencies="23 24 25 26 27" dependenciesKind="dependent dependent dependent dependent dependent"/>
+      <Unknown index="165" dependencies="33 34 35 36 37" dependenciesKind="dependent dependent dependent dependent dependent"/>
+      <Unknown index="166" dependencies="43 44 45 46 47" dependenciesKind="dependent dependent dependent dependent dependent"/>
+      <Unknown index="167" dependencies="53 54 55 56 57" dependenciesKind="dependent dependent dependent dependent dependent"/>
+      <Unknown index="168" dependencies="63 64 65 66 67" dependenciesKind="dependent dependent dependent dependent dependent"/>
     </Outputs>
     <Derivatives>
       <Unknown index="18" dependencies="1 13 14 15" dependenciesKind="dependent dependent dependent dependent"/>
@@ -861,6 +925,18 @@
       <Unknown index="112"/>
       <Unknown index="113"/>
       <Unknown index="114"/>
+      <Unknown index="157"/>
+      <Unknown index="158"/>
+      <Unknown index="159"/>
+      <Unknown index="160"/>
+      <Unknown index="161"/>
+      <Unknown index="162"/>
+      <Unknown index="163"/>
+      <Unknown index="164"/>
+      <Unknown index="165"/>
+      <Unknown index="166"/>
+      <Unknown index="167"/>
+      <Unknown index="168"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -40,7 +40,8 @@ def test_states_and_inputs_are_exactly_the_design(fmu_path):
     assert inputs == INPUTS
     units = {u.name for u in md.unitDefinitions}
     for v in md.modelVariables:
-        assert v.unit in units, f"{v.name} has no defined unit"
+        if v.type == "Real":
+            assert v.unit in units, f"{v.name} has no defined unit"
         assert v.description, f"{v.name} has no description"
     # every state has a nominal (the solvers' absolute tolerances scale with it)
     for name in STATE_ORDER:

@@ -2,15 +2,22 @@
 see which derivatives and outputs move. Declared-but-absent dependencies make importers slower;
 missing ones make them wrong (a Jacobian entry treated as zero)."""
 import numpy as np
+import pytest
 from fmpy import read_model_description
 
 from harness import INPUT_NAMES, Instance
 
 
-def test_declared_dependencies_are_exactly_the_observed_ones(fmu_path):
+@pytest.mark.parametrize("friction_model", [1, 2])
+def test_declared_dependencies_are_the_observed_ones(fmu_path, friction_model):
+    """Smooth friction: declared == observed (but for F_fr, which depends on the applied force
+    only while stuck). Stick-slip, all pistons stuck (the initial modes):
+    observed is a subset (a stuck piston's acceleration is exactly 0, whatever the states), and
+    the discrete outputs leg[i].stuck depend on no continuous variable (they change at events)."""
     md = read_model_description(str(fmu_path))
     inst = Instance(fmu_path)
     # a generic operating point: moving, deflected rods, pressures off equilibrium, tilted
+    inst.fmu.setInteger([inst.vr["frictionModel"]], [friction_model])
     inst.initialize(params={"pose0.gamma": 0.1, "pose0.beta": -0.05, "c_B[1]": 0.02})
     x0 = inst.states()
     rng = np.random.default_rng(7)
@@ -23,7 +30,11 @@ def test_declared_dependencies_are_exactly_the_observed_ones(fmu_path):
 
     states = [d.variable.derivative for d in md.derivatives]
     knowns = states + [v for v in md.modelVariables if v.causality == "input"]
-    unknowns = [(u.variable, u.dependencies) for u in md.derivatives + md.outputs]
+    unknowns = [(u.variable, u.dependencies) for u in md.derivatives + md.outputs if u.variable.type == "Real"]
+    stuck = [u for u in md.outputs if u.variable.type == "Boolean"]
+    assert len(stuck) == 6 and all(u.dependencies == [] for u in stuck)
+    stuck_vrs = [u.variable.valueReference for u in stuck]
+    stuck0 = inst.fmu.getBoolean(stuck_vrs)
     names = [u.name for u, _ in unknowns]
 
     def evaluate():
@@ -46,6 +57,7 @@ def test_declared_dependencies_are_exactly_the_observed_ones(fmu_path):
         else:
             u[k - 30] += 0.1
         deltas.append(np.abs(at(x, u) - base))
+        assert inst.fmu.getBoolean(stuck_vrs) == stuck0
         noise = np.maximum(noise, np.abs(at(x0, u0) - base))
     floor = 100 * noise + 1e-13 * np.abs(base)
     observed = {n: {var.name for var, dlt in zip(knowns, deltas) if dlt[j] > floor[j]}
@@ -54,5 +66,12 @@ def test_declared_dependencies_are_exactly_the_observed_ones(fmu_path):
     inst.set_named(dict(zip(INPUT_NAMES, u0)))
     for u, deps in unknowns:
         declared = {d.name for d in deps}
-        assert observed[u.name] == declared, (u.name, sorted(observed[u.name] ^ declared))
+        if friction_model == 1 and not u.name.endswith(".F_fr"):
+            assert observed[u.name] == declared, (u.name, sorted(observed[u.name] ^ declared))
+        else:
+            assert observed[u.name] <= declared, (u.name, sorted(observed[u.name] - declared))
+    if friction_model == 2:
+        assert stuck0 == [True] * 6
+        # stuck pistons: their velocity and acceleration depend on nothing
+        assert all(observed[f"der(leg[{i}].x_pos_dot)"] == set() for i in range(1, 7))
     inst.free()

@@ -48,7 +48,7 @@ def table(xml_path=ROOT / "modelDescription" / "modelDescription.xml"):
     root = ET.parse(xml_path).getroot()
     groups = {"input": [], "output": [], "state": [], "parameter": []}
     for sv in root.find("ModelVariables").findall("ScalarVariable"):
-        name, caus, real = sv.get("name"), sv.get("causality", "local"), sv.find("Real")
+        name, caus, real = sv.get("name"), sv.get("causality", "local"), next(iter(sv))
         if name.startswith("der("):
             continue
         row = [name, sv.get("valueReference"), real.get("unit", ""), real.get("start", ""),

@@ -12,6 +12,11 @@
 
 static int n_failed = 0, n_passed = 0;
 
+/* The tests of the core model use the smooth friction law and no contact. */
+static const SP_IntParams SMOOTH = {SP_FRICTION_SMOOTH};
+static const SP_IntParams STICK_SLIP = {SP_FRICTION_STICK_SLIP};
+static const SP_Modes NO_MODES = {{0}, {0}, {0}};
+
 #define CHECK(cond, ...)                                                                          \
     do {                                                                                          \
         if (cond) n_passed++;                                                                     \
@@ -155,11 +160,11 @@ static void test_friction_and_stops(const SP_Params *P) {
     }
     CHECK(peak > 0.95 * P->F_s0 && peak < P->F_s0 + P->b * 0.05, "friction peak %g", peak);
     double stroke = P->d_max - P->d_min;
-    CHECK(sp_end_stop(P, 0.1, 0.0) == 0.0, "end stop inside the stroke");
-    CHECK(fabs(sp_end_stop(P, -1e-4, 0.0) - P->k_stop * 1e-4) < 1e-9, "lower end stop");
-    CHECK(fabs(sp_end_stop(P, stroke + 1e-4, 0.0) + P->k_stop * 1e-4) < 1e-9, "upper end stop");
+    CHECK(sp_end_stop(P, 0, 0, 0.1, 0.0) == 0.0, "end stop inside the stroke");
+    CHECK(fabs(sp_end_stop(P, 1, 0, -1e-4, 0.0) - P->k_stop * 1e-4) < 1e-9, "lower end stop");
+    CHECK(fabs(sp_end_stop(P, 0, 1, stroke + 1e-4, 0.0) + P->k_stop * 1e-4) < 1e-9, "upper end stop");
     /* Compressive only: a piston leaving the lower stop fast is not pulled back. */
-    CHECK(sp_end_stop(P, -1e-6, 10.0) == 0.0, "end stop pulls");
+    CHECK(sp_end_stop(P, 1, 0, -1e-6, 10.0) == 0.0, "end stop pulls");
 }
 
 static void test_equilibrium(SP_Params P, SP_Inputs in, const char *label) {
@@ -172,7 +177,7 @@ static void test_equilibrium(SP_Params P, SP_Inputs in, const char *label) {
     SP_Status st = sp_initial_state(&P, &G, &in, x, &cache, &msg);
     CHECK(st == SP_OK, "%s: initial state: %s", label, msg.text);
     if (st != SP_OK) return;
-    st = sp_eval(&P, &G, &in, x, &cache, &ev, &msg);
+    st = sp_eval(&P, &SMOOTH, &G, &NO_MODES, &in, x, &cache, &ev, &msg);
     CHECK(st == SP_OK, "%s: eval: %s", label, msg.text);
     /* At rest: velocities are exactly 0; accelerations are rounding of forces ~1e3 N over
      * masses ~1 kg (1e-9 m/s^2), pressure rates exactly 0 with u = 0 and x_pos_dot = 0. */
@@ -194,7 +199,7 @@ static void test_pneumatics_eq61(SP_Params P, SP_Inputs in) {
     x[SP_IDX(2, SP_K_X_POS_DOT)] = 0.05;
     x[SP_IDX(2, SP_K_P_D)] = 1.5e5;
     in.u[2] = 14.0; /* saturates at u_max */
-    SP_Status st = sp_eval(&P, &G, &in, x, &cache, &ev, &msg);
+    SP_Status st = sp_eval(&P, &SMOOTH, &G, &NO_MODES, &in, x, &cache, &ev, &msg);
     CHECK(st == SP_OK, "eval: %s", msg.text);
     double xp = x[SP_IDX(2, SP_K_X_POS)], stroke = P.d_max - P.d_min;
     double p_p = P.p_m + 0.75e5, p_n = P.p_m - 0.75e5;
@@ -235,14 +240,79 @@ static void test_domain(SP_Params P, SP_Inputs in) {
     double y[SP_NSTATES];
     memcpy(y, x, sizeof y);
     y[SP_IDX(3, SP_K_P_D)] = 2.5 * P.p_m; /* p_n < 0 */
-    CHECK(sp_eval(&P, &G, &in, y, &cache, &ev, &msg) == SP_DOMAIN && strstr(msg.text, "leg 4"), "%s", msg.text);
+    CHECK(sp_eval(&P, &SMOOTH, &G, &NO_MODES, &in, y, &cache, &ev, &msg) == SP_DOMAIN && strstr(msg.text, "leg 4"), "%s", msg.text);
     memcpy(y, x, sizeof y);
     y[SP_IDX(1, SP_K_D)] = P.d_max + 0.2;
-    CHECK(sp_eval(&P, &G, &in, y, &cache, &ev, &msg) == SP_DOMAIN && strstr(msg.text, "leg[2].d"), "%s", msg.text);
+    CHECK(sp_eval(&P, &SMOOTH, &G, &NO_MODES, &in, y, &cache, &ev, &msg) == SP_DOMAIN && strstr(msg.text, "leg[2].d"), "%s", msg.text);
     /* pose0 unreachable: far above the workspace */
     SP_Params Q = P;
     Q.pose0[2] = 1.2;
     CHECK(sp_initial_state(&Q, &G, &in, x, &cache, &msg) == SP_UNREACHABLE && strstr(msg.text, "leg 1"), "%s", msg.text);
+}
+
+static void test_stick_slip(SP_Params P, SP_Inputs in) {
+    SP_Geometry G;
+    SP_FKCache cache = {{0}, 0};
+    SP_Msg msg;
+    SP_Eval ev;
+    SP_Modes M;
+    SP_ModeChange ch[SP_MAX_CHANGES];
+    double x[SP_NSTATES];
+    int changed = 0;
+    sp_geometry(&P, &G);
+    sp_initial_state(&P, &G, &in, x, &cache, &msg);
+    sp_initial_modes(&P, &STICK_SLIP, x, &M);
+    for (int i = 0; i < 6; i++)
+        CHECK(M.slip[i] == 0 && !M.lower[i] && !M.upper[i], "leg %d not stuck at equilibrium", i + 1);
+    /* stuck: x_pos_ddot exactly 0, indicator F_s0 - |F_app| with F_app = A dp */
+    x[SP_IDX(1, SP_K_P_D)] += 1e4; /* +12.6 N on piston 2 */
+    CHECK(sp_eval(&P, &STICK_SLIP, &G, &M, &in, x, &cache, &ev, &msg) == SP_OK, "%s", msg.text);
+    CHECK(ev.dx[SP_IDX(1, SP_K_X_POS_DOT)] == 0.0 && ev.dx[SP_IDX(1, SP_K_X_POS)] == 0.0, "stuck piston moves");
+    /* F_app = A dp up to the rounding of the equilibrium forces ~1e2 N (1e-10 N) */
+    CHECK(fabs(ev.F_app[1] - P.A_pn * 1e4) < 1e-9, "F_app %.12g vs %.12g", ev.F_app[1], P.A_pn * 1e4);
+    CHECK(fabs(ev.z[3] - (P.F_s0 - P.A_pn * 1e4)) < 1e-9, "stuck indicator %g", ev.z[3]);
+    CHECK(sp_update_modes(&P, &STICK_SLIP, x, &M, ch, &changed) == 0, "mode change below F_s0");
+    /* breakaway: beyond F_s0 (30 N = 23.9 kPa) it slips in the force's direction */
+    x[SP_IDX(1, SP_K_P_D)] -= 1e4 + 3e4;
+    int n = sp_update_modes(&P, &STICK_SLIP, x, &M, ch, &changed);
+    CHECK(n == 1 && ch[0].kind == SP_EV_BREAKAWAY && M.slip[1] == -1 && !changed, "breakaway: n %d slip %d", n, M.slip[1]);
+    /* slipping: Coulomb + viscous friction with the mode's sign */
+    x[SP_IDX(1, SP_K_X_POS_DOT)] = -0.01;
+    CHECK(sp_eval(&P, &STICK_SLIP, &G, &M, &in, x, &cache, &ev, &msg) == SP_OK, "%s", msg.text);
+    double F = P.k_rod * (P.d_min + x[SP_IDX(1, SP_K_X_POS)] - x[SP_IDX(1, SP_K_D)]) + P.c_rod * (-0.01 - x[SP_IDX(1, SP_K_D_DOT)]);
+    double want = (P.A_pn * x[SP_IDX(1, SP_K_P_D)] - (P.b * -0.01 - P.F_c0) - F) / P.M_p;
+    CHECK(fabs(ev.dx[SP_IDX(1, SP_K_X_POS_DOT)] - want) < 1e-9 * fabs(want), "slip acceleration %g vs %g",
+          ev.dx[SP_IDX(1, SP_K_X_POS_DOT)], want);
+    CHECK(fabs(ev.z[3] - 0.01) < 1e-15, "slip indicator %g", ev.z[3]);
+    /* the velocity crosses zero with a small applied force: it sticks, x_pos_dot := 0 */
+    x[SP_IDX(1, SP_K_P_D)] += 3e4; /* back near equilibrium: |F_app| < F_s0 */
+    x[SP_IDX(1, SP_K_X_POS_DOT)] = 1e-12;
+    changed = 0;
+    n = sp_update_modes(&P, &STICK_SLIP, x, &M, ch, &changed);
+    CHECK(n == 1 && ch[0].kind == SP_EV_STICK && M.slip[1] == 0 && changed && x[SP_IDX(1, SP_K_X_POS_DOT)] == 0.0,
+          "stick: n %d slip %d changed %d", n, M.slip[1], changed);
+    /* a reversal with a large force passes through zero velocity without sticking */
+    M.slip[1] = 1;
+    x[SP_IDX(1, SP_K_X_POS_DOT)] = -1e-12;
+    x[SP_IDX(1, SP_K_P_D)] -= 5e4; /* F_app about -63 N */
+    n = sp_update_modes(&P, &STICK_SLIP, x, &M, ch, &changed);
+    CHECK(n == 1 && ch[0].kind == SP_EV_REVERSAL && M.slip[1] == -1, "reversal: n %d slip %d", n, M.slip[1]);
+    /* contact flags: entering below 0, leaving above; velocity decides at exactly 0 */
+    x[SP_IDX(4, SP_K_X_POS)] = -1e-9;
+    n = sp_update_modes(&P, &SMOOTH, x, &M, ch, &changed);
+    CHECK(M.lower[4] && n == 1 && ch[0].kind == SP_EV_LOWER_ON, "lower contact on");
+    x[SP_IDX(4, SP_K_X_POS)] = 0.0;
+    x[SP_IDX(4, SP_K_X_POS_DOT)] = 0.1;
+    n = sp_update_modes(&P, &SMOOTH, x, &M, ch, &changed);
+    CHECK(!M.lower[4] && n == 1 && ch[0].kind == SP_EV_LOWER_OFF, "lower contact off");
+    x[SP_IDX(4, SP_K_X_POS)] = P.d_max - P.d_min + 1e-9;
+    n = sp_update_modes(&P, &SMOOTH, x, &M, ch, &changed);
+    CHECK(M.upper[4] && n == 1 && ch[0].kind == SP_EV_UPPER_ON, "upper contact on");
+    /* the end-stop force acts only with the flag set: without it, a penetrating piston feels none */
+    SP_Modes none = M;
+    none.upper[4] = 0;
+    CHECK(sp_applied_force(&P, &M, 4, x) < sp_applied_force(&P, &none, 4, x) - P.k_stop * 0.9e-9,
+          "end stop force not applied with the flag");
 }
 
 int main(void) {
@@ -270,6 +340,7 @@ int main(void) {
     }
     test_pneumatics_eq61(P, in);
     test_domain(P, in);
+    test_stick_slip(P, in);
     printf("%d passed, %d failed\n", n_passed, n_failed);
     return n_failed ? 1 : 0;
 }

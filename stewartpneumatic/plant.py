@@ -1,0 +1,165 @@
+"""Drive the StewartPneumatic FMU (Model Exchange) with fmpy's own classes: FMU2Model for the
+instance and fmpy's SUNDIALS CVODE (BDF) for the integration, with exact zero-order-hold inputs
+and state events.
+
+Why not fmpy.simulate_fmu: it re-applies inputs only at output points, it does not restart CVODE
+when an input changes unless the input table marks an event, and with event indicators its root
+function applies the (interpolated) input at CVODE's trial times, so an input change leaks about
+1e-7 s into the neighbouring step. Here an input is set only between integration calls and the
+solver is restarted there, so "held on [t_k, t_k+1)" is exact; a state event stops the
+integration at the root, runs fmi2NewDiscreteStates and restarts.
+"""
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+FMU_PATH = ROOT / "dist" / "StewartPneumatic.fmu"
+INPUT_NAMES = ([f"u[{i}]" for i in range(1, 7)] + [f"F_ext[{k}]" for k in (1, 2, 3)]
+               + [f"M_ext[{k}]" for k in (1, 2, 3)])
+
+
+class Plant:
+    """One Model Exchange instance plus its CVODE integrator.
+
+    start_values: parameters (Real or Integer) set before initialisation; inputs0: inputs
+    present at initialisation (the equilibrium accounts for the external wrench)."""
+
+    def __init__(self, fmu_path=FMU_PATH, start_values=None, inputs0=None, rtol=1e-6,
+                 instance_name="plant", logging_on=False):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Model, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.simulation import Input
+        from fmpy.sundials import CVodeSolver
+
+        self._dir = tempfile.mkdtemp(prefix="sp_plant_")
+        extract(str(fmu_path), self._dir)
+        self.md = read_model_description(self._dir)
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.vr = {n: v.valueReference for n, v in self.vars.items()}
+        self.messages = []  # (status, category, text)
+
+        def log(env, instance, status, category, message):
+            self.messages.append((int(status), category.decode(), message.decode()))
+
+        self._logger = fmi2CallbackLoggerTYPE(log)  # keep the ctypes callbacks alive
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = self._logger
+        f = self.fmu = FMU2Model(guid=self.md.guid, unzipDirectory=self._dir,
+                                 modelIdentifier=self.md.modelExchange.modelIdentifier,
+                                 instanceName=instance_name)
+        f.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        f.setupExperiment(startTime=0.0)
+        self._set_start(start_values or {})
+        f.enterInitializationMode()
+        if inputs0:
+            self.set(inputs0)
+        f.exitInitializationMode()
+        self.n_events = 0
+        self._event_update()
+        f.enterContinuousTimeMode()
+        self.time = 0.0
+        self.solver = CVodeSolver(nx=self.md.numberOfContinuousStates, nz=self.md.numberOfEventIndicators,
+                                  get_x=f.getContinuousStates, set_x=f.setContinuousStates,
+                                  get_dx=f.getDerivatives, get_z=f.getEventIndicators,
+                                  get_nominals=f.getNominalsOfContinuousStates, set_time=f.setTime,
+                                  input=Input(f, self.md, None), startTime=0.0, relativeTolerance=rtol)
+        self.n_events = 0  # counted from t = 0 on
+
+    def _set_start(self, values):
+        reals = {k: v for k, v in values.items() if self.vars[k].type == "Real"}
+        ints = {k: v for k, v in values.items() if self.vars[k].type == "Integer"}
+        if reals:
+            self.fmu.setReal([self.vr[k] for k in reals], [float(v) for v in reals.values()])
+        if ints:
+            self.fmu.setInteger([self.vr[k] for k in ints], [int(v) for v in ints.values()])
+
+    def _event_update(self):
+        more, changed = True, False
+        while more:
+            more, terminate, _, states_changed, _, _ = self.fmu.newDiscreteStates()
+            changed |= bool(states_changed)
+            if terminate:
+                raise RuntimeError(f"the FMU requested termination at t = {self.time}")
+        return changed
+
+    def get(self, names):
+        """Real outputs/states/parameters by name."""
+        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
+
+    def get_bool(self, names):
+        return np.array(self.fmu.getBoolean([self.vr[n] for n in names]), dtype=bool)
+
+    def set(self, values: dict):
+        """Set inputs (held from now on) and restart the integrator at the current time."""
+        self.fmu.setReal([self.vr[k] for k in values], [float(v) for v in values.values()])
+        if hasattr(self, "solver"):
+            self.solver.reset(self.time)
+
+    def advance(self, t_next):
+        """Integrate to t_next, handling every state event on the way."""
+        while self.time < t_next and not np.isclose(self.time, t_next, rtol=0, atol=1e-13):
+            state_event, _, t = self.solver.step(self.time, t_next)
+            self.time = t
+            self.fmu.setTime(t)
+            step_event, terminate = self.fmu.completedIntegratorStep()
+            if terminate:
+                raise RuntimeError(f"the FMU requested termination at t = {t}")
+            if state_event or step_event:
+                self.n_events += 1
+                self.fmu.enterEventMode()
+                self._event_update()
+                self.fmu.enterContinuousTimeMode()
+                self.solver.reset(t)
+        self.time = t_next
+
+    def event_log(self):
+        """The logEvents messages (mode changes) so far."""
+        return [m[2] for m in self.messages if m[1] == "logEvents"]
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        # Only the instance: fmpy's freeLibrary passes the 64-bit dlopen handle through an untyped
+        # ctypes call, which can unload the library under other live instances.
+        self.fmu.fmi2FreeInstance(self.fmu.component)
+        del self.solver
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def simulate_held(t, inputs, outputs, start_values=None, rtol=1e-8, fmu_path=FMU_PATH,
+                  input_names=INPUT_NAMES, bool_outputs=(), logging_on=True):
+    """Simulate with row k of ``inputs`` held on [t_k, t_k+1); returns a dict of output arrays on
+    the grid (plus 'time', 'n_events' and 'events', the logEvents messages)."""
+    t = np.asarray(t, float)
+    inputs = np.asarray(inputs, float)
+    res = {n: np.empty(len(t)) for n in outputs}
+    res.update({n: np.empty(len(t), bool) for n in bool_outputs})
+    with Plant(fmu_path, start_values=start_values, rtol=rtol, logging_on=logging_on,
+               inputs0=dict(zip(input_names, inputs[0]))) as p:
+        for k in range(len(t)):
+            if k > 0:
+                p.advance(t[k])
+            y = p.get(outputs)
+            for n, v in zip(outputs, y):
+                res[n][k] = v
+            if bool_outputs:
+                for n, v in zip(bool_outputs, p.get_bool(bool_outputs)):
+                    res[n][k] = v
+            if k < len(t) - 1 and (k == 0 or np.any(inputs[k] != inputs[k - 1])):
+                p.set(dict(zip(input_names, inputs[k])))
+        res["time"] = t
+        res["n_events"] = p.n_events
+        res["events"] = p.event_log()
+        res["messages"] = list(p.messages)
+    return res
