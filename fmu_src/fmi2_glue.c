@@ -341,6 +341,10 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         case SP_VK_STATE:
             if ((st = ensure_initial(S, "fmi2GetReal")) != fmi2OK) return st;
             value[k] = S->x[v->pos];
+            /* a stuck piston's velocity is exactly 0 (the state may carry solver rounding) */
+            if (v->pos % 5 == SP_K_X_POS_DOT && S->IP.frictionModel == SP_FRICTION_STICK_SLIP &&
+                S->M.slip[v->pos / 5] == 0)
+                value[k] = 0.0;
             break;
         case SP_VK_DERIV:
             if ((st = ensure_eval(S, "fmi2GetReal")) != fmi2OK) return st;

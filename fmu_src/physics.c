@@ -432,8 +432,12 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
 
     /* Legs: pneumatics (eqs. 53-54, 60), rod force, friction (eqs. 48-52), piston (eq. 55). */
     for (int i = 0; i < SP_NLEGS; i++) {
+        int stick_slip = IP->frictionModel == SP_FRICTION_STICK_SLIP;
+        int stuck = stick_slip && M->slip[i] == 0;
+        /* A stuck piston's velocity is 0 by the mode's constraint (7.1); the state may carry
+         * rounding (~1e-33) from the solver's linear algebra, which is not physics. */
         double p_d = x[SP_IDX(i, SP_K_P_D)], xp = x[SP_IDX(i, SP_K_X_POS)],
-               xpd = x[SP_IDX(i, SP_K_X_POS_DOT)];
+               xpd = stuck ? 0.0 : x[SP_IDX(i, SP_K_X_POS_DOT)];
         double p_p = P->p_m + p_d / 2, p_n = P->p_m - p_d / 2;
         double v_p = P->V_0p + P->A_pn * xp, v_n = P->V_0n + P->A_pn * (stroke - xp);
         if (!(p_p > 0 && p_n > 0)) {
@@ -453,7 +457,6 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
         double Fstop = sp_end_stop(P, M->lower[i], M->upper[i], xp, xpd);
         /* event indicators (7.3): positive while the mode holds */
         ev->F_app[i] = sp_applied_force(P, M, i, x);
-        int stick_slip = IP->frictionModel == SP_FRICTION_STICK_SLIP;
         if (!stick_slip) ev->z[3 * i] = 1.0;
         else if (M->slip[i] == 0) ev->z[3 * i] = P->F_s0 - fabs(ev->F_app[i]);
         else ev->z[3 * i] = M->slip[i] * xpd;
@@ -462,7 +465,7 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
         ev->dx[SP_IDX(i, SP_K_P_D)] = -P->gamma1 * P->A_pn * (p_p / v_p + p_n / v_n) * xpd +
                                      P->gamma1 * P->R_g * P->T_s * P->k_v * V * (1 / v_p + 1 / v_n);
         ev->dx[SP_IDX(i, SP_K_X_POS)] = xpd;
-        if (stick_slip && M->slip[i] == 0) {
+        if (stuck) {
             ev->x_pos_ddot[i] = 0.0; /* stuck: friction balances the applied force (eq. 51) */
             ev->out.F_fr[i] = ev->F_app[i];
         } else {
