@@ -24,7 +24,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 MODEL_IDENTIFIER = "StewartPneumatic"
-SOURCES = ["fmi2_glue.c", "physics.c", "physics.h", "linalg.c", "linalg.h"]
+SOURCES = ["fmi2_glue.c", "physics.c", "physics.h", "linalg.c", "linalg.h", "integrator.c", "integrator.h"]
 DOCS = ["model.md", "errata.md", "validation.md", "reference.md"]
 
 

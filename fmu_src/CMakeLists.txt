@@ -44,18 +44,28 @@ if(SP_SANITIZE)
   set(SP_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 endif()
 
-add_library(sp_physics STATIC physics.c linalg.c)
+# SUNDIALS (Debian's libsundials-dev): CVODE for Co-Simulation, linked statically into the FMU.
+find_path(SUNDIALS_INCLUDE_DIR cvode/cvode.h REQUIRED)
+set(SUNDIALS_LIBS)
+foreach(lib sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
+  find_library(SUNDIALS_${lib} NAMES lib${lib}.a REQUIRED)
+  list(APPEND SUNDIALS_LIBS ${SUNDIALS_${lib}})
+endforeach()
+
+add_library(sp_physics STATIC physics.c linalg.c integrator.c)
 set_target_properties(sp_physics PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
-target_include_directories(sp_physics PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_include_directories(sp_physics PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}" "${SUNDIALS_INCLUDE_DIR}")
 target_compile_options(sp_physics PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
-target_link_libraries(sp_physics PUBLIC m ${SP_SAN_FLAGS})
+target_link_libraries(sp_physics PUBLIC ${SUNDIALS_LIBS} m ${SP_SAN_FLAGS})
 
 add_library(StewartPneumatic SHARED fmi2_glue.c)
 add_dependencies(StewartPneumatic model_vars)
 target_include_directories(StewartPneumatic PRIVATE "${GEN_DIR}" "${FMI_HEADERS_DIR}")
 target_compile_options(StewartPneumatic PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
 target_link_libraries(StewartPneumatic PRIVATE sp_physics)
-# Only the fmi2* entry points are exported.
+# Only the fmi2* entry points are exported: our own code by hidden visibility, the static
+# SUNDIALS libraries by --exclude-libs (so a host that loads its own SUNDIALS, like fmpy, cannot
+# clash with ours).
 set_target_properties(StewartPneumatic PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden)
 target_link_options(StewartPneumatic PRIVATE -Wl,--exclude-libs,ALL)
 

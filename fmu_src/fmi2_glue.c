@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "integrator.h"
 #include "model_vars.h"
 #include "physics.h"
 
@@ -20,22 +21,22 @@ typedef enum {
     MODE_EVENT = 1 << 2,
     MODE_CONT = 1 << 3,
     MODE_TERMINATED = 1 << 4,
-    MODE_ERROR = 1 << 5
+    MODE_ERROR = 1 << 5,
+    MODE_STEP = 1 << 6 /* Co-Simulation: step complete, between fmi2DoStep calls */
 } Mode;
-#define MODE_ANY (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT | MODE_TERMINATED | MODE_ERROR)
-#define MODE_AFTER_INST (MODE_INIT | MODE_EVENT | MODE_CONT | MODE_TERMINATED | MODE_ERROR)
+#define MODE_ANY (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT | MODE_STEP | MODE_TERMINATED | MODE_ERROR)
+#define MODE_AFTER_INST (MODE_INIT | MODE_EVENT | MODE_CONT | MODE_STEP | MODE_TERMINATED | MODE_ERROR)
+#define MODE_SETTABLE (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT | MODE_STEP)
 
 enum { LOG_EVENTS, LOG_WARNING, LOG_DISCARD, LOG_ERROR, LOG_FATAL, LOG_ALL, LOG_NCAT };
 static const char *const LOG_NAMES[LOG_NCAT] = {"logEvents",      "logStatusWarning",
                                                 "logStatusDiscard", "logStatusError",
                                                 "logStatusFatal", "logAll"};
 
+/* Everything that makes up the FMU state (fmi2GetFMUstate copies it whole; serialization writes
+ * it field by field). No pointers in here. */
 typedef struct {
-    fmi2CallbackLogger logger;
-    fmi2ComponentEnvironment env;
-    char *name;
     Mode mode;
-    int log_on[LOG_NCAT];
     double time;
 
     SP_Params P;
@@ -53,10 +54,22 @@ typedef struct {
     SP_Msg ev_msg;
 
     int joint_excursion[SP_NLEGS], stop_excursion[SP_NLEGS];
+    SP_SolverParams solver; /* Co-Simulation: CVODE settings (tunable) */
+} State;
+
+typedef struct {
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment env;
+    char *name;
+    fmi2Type type;
+    int log_on[LOG_NCAT];
+    SP_Integrator *integ; /* Co-Simulation only */
+    State st;
 } Instance;
 
 static const char *mode_name(Mode m) {
     switch (m) {
+    case MODE_STEP: return "StepComplete";
     case MODE_INSTANTIATED: return "Instantiated";
     case MODE_INIT: return "InitializationMode";
     case MODE_EVENT: return "EventMode";
@@ -116,26 +129,27 @@ static fmi2Status fail(Instance *S, fmi2Status st, const char *fn, const char *f
 #define BEGIN(fn, allowed)                                                                       \
     Instance *S = (Instance *)c;                                                                 \
     if (!S) return fmi2Error;                                                                    \
-    if (!(S->mode & (allowed)))                                                                  \
+    if (!(S->st.mode & (allowed)))                                                                  \
         return fail(S, fmi2Error, fn, "illegal call sequence: not allowed in %s",                \
-                    mode_name(S->mode));
+                    mode_name(S->st.mode));
 
 /* ---- model state ------------------------------------------------------------------------- */
 
 static void set_start_values(Instance *S) {
     for (size_t k = 0; k < SP_NUMBER_OF_VARIABLES; k++) {
         const SP_Var *v = &SP_VARS[k];
-        if (v->kind == SP_VK_PARAM) *(double *)((char *)&S->P + v->pos) = v->start;
-        if (v->kind == SP_VK_IPARAM) *(int *)((char *)&S->IP + v->pos) = (int)v->start;
-        if (v->kind == SP_VK_INPUT) *(double *)((char *)&S->in + v->pos) = v->start;
+        if (v->kind == SP_VK_PARAM) *(double *)((char *)&S->st.P + v->pos) = v->start;
+        if (v->kind == SP_VK_IPARAM) *(int *)((char *)&S->st.IP + v->pos) = (int)v->start;
+        if (v->kind == SP_VK_SPARAM) *(double *)((char *)&S->st.solver + v->pos) = v->start;
+        if (v->kind == SP_VK_INPUT) *(double *)((char *)&S->st.in + v->pos) = v->start;
     }
-    memset(S->x, 0, sizeof S->x);
-    memset(&S->M, 0, sizeof S->M);
-    S->fk.valid = 0;
-    S->init_valid = 0;
-    S->ev_valid = 0;
-    memset(S->joint_excursion, 0, sizeof S->joint_excursion);
-    memset(S->stop_excursion, 0, sizeof S->stop_excursion);
+    memset(S->st.x, 0, sizeof S->st.x);
+    memset(&S->st.M, 0, sizeof S->st.M);
+    S->st.fk.valid = 0;
+    S->st.init_valid = 0;
+    S->st.ev_valid = 0;
+    memset(S->st.joint_excursion, 0, sizeof S->st.joint_excursion);
+    memset(S->st.stop_excursion, 0, sizeof S->st.stop_excursion);
 }
 
 static const SP_Var *find_var(fmi2ValueReference vr) {
@@ -151,17 +165,17 @@ static const SP_Var *find_var(fmi2ValueReference vr) {
 
 /* In initialization mode the states follow from the parameters (docs/model.md section 10). */
 static fmi2Status ensure_initial(Instance *S, const char *fn) {
-    if (S->mode != MODE_INIT || S->init_valid) return fmi2OK;
+    if (S->st.mode != MODE_INIT || S->st.init_valid) return fmi2OK;
     SP_Msg msg;
-    if (sp_check_params(&S->P, &msg) != SP_OK || sp_check_int_params(&S->IP, &msg) != SP_OK)
+    if (sp_check_params(&S->st.P, &msg) != SP_OK || sp_check_int_params(&S->st.IP, &msg) != SP_OK)
         return fail(S, fmi2Error, fn, "%s", msg.text);
-    sp_geometry(&S->P, &S->G);
-    S->fk.valid = 0;
-    if (sp_initial_state(&S->P, &S->G, &S->in, S->x, &S->fk, &msg) != SP_OK)
+    sp_geometry(&S->st.P, &S->st.G);
+    S->st.fk.valid = 0;
+    if (sp_initial_state(&S->st.P, &S->st.G, &S->st.in, S->st.x, &S->st.fk, &msg) != SP_OK)
         return fail(S, fmi2Error, fn, "%s", msg.text);
-    sp_initial_modes(&S->P, &S->IP, S->x, &S->M);
-    S->init_valid = 1;
-    S->ev_valid = 0;
+    sp_initial_modes(&S->st.P, &S->st.IP, S->st.x, &S->st.M);
+    S->st.init_valid = 1;
+    S->st.ev_valid = 0;
     return fmi2OK;
 }
 
@@ -169,34 +183,34 @@ static fmi2Status ensure_initial(Instance *S, const char *fn) {
 static fmi2Status ensure_eval(Instance *S, const char *fn) {
     fmi2Status st = ensure_initial(S, fn);
     if (st != fmi2OK) return st;
-    if (!S->ev_valid) {
-        S->ev_status = sp_eval(&S->P, &S->IP, &S->G, &S->M, &S->in, S->x, &S->fk, &S->ev, &S->ev_msg);
-        S->ev_valid = 1;
+    if (!S->st.ev_valid) {
+        S->st.ev_status = sp_eval(&S->st.P, &S->st.IP, &S->st.G, &S->st.M, &S->st.in, S->st.x, &S->st.fk, &S->st.ev, &S->st.ev_msg);
+        S->st.ev_valid = 1;
     }
-    if (S->ev_status != SP_OK) return fail(S, fmi2Discard, fn, "%s", S->ev_msg.text);
+    if (S->st.ev_status != SP_OK) return fail(S, fmi2Discard, fn, "%s", S->st.ev_msg.text);
     return fmi2OK;
 }
 
 /* Warnings once per excursion beyond a joint-angle limit or into an end stop (accepted states). */
 static void check_excursions(Instance *S) {
-    if (!S->ev_valid || S->ev_status != SP_OK) return;
-    const double stroke = S->P.d_max - S->P.d_min;
+    if (!S->st.ev_valid || S->st.ev_status != SP_OK) return;
+    const double stroke = S->st.P.d_max - S->st.P.d_min;
     for (int i = 0; i < SP_NLEGS; i++) {
-        double tA = S->ev.out.theta_A[i], tB = S->ev.out.theta_B[i];
-        int joint = tA > S->P.theta_A_max || tB > S->P.theta_B_max;
-        if (joint && !S->joint_excursion[i])
+        double tA = S->st.ev.out.theta_A[i], tB = S->st.ev.out.theta_B[i];
+        int joint = tA > S->st.P.theta_A_max || tB > S->st.P.theta_B_max;
+        if (joint && !S->st.joint_excursion[i])
             log_msg(S, fmi2Warning, LOG_WARNING,
                     "t = %g s: leg %d joint angle beyond its limit (theta_A = %.4g rad, theta_A_max = "
                     "%.4g rad; theta_B = %.4g rad, theta_B_max = %.4g rad)",
-                    S->time, i + 1, tA, S->P.theta_A_max, tB, S->P.theta_B_max);
-        S->joint_excursion[i] = joint;
-        double xp = S->x[SP_IDX(i, SP_K_X_POS)];
+                    S->st.time, i + 1, tA, S->st.P.theta_A_max, tB, S->st.P.theta_B_max);
+        S->st.joint_excursion[i] = joint;
+        double xp = S->st.x[SP_IDX(i, SP_K_X_POS)];
         int stop = xp < 0 || xp > stroke;
-        if (stop && !S->stop_excursion[i])
+        if (stop && !S->st.stop_excursion[i])
             log_msg(S, fmi2Warning, LOG_WARNING,
                     "t = %g s: leg %d piston at its %s end stop (x_pos = %.6g m, stroke = %.6g m)",
-                    S->time, i + 1, xp < 0 ? "lower" : "upper", xp, stroke);
-        S->stop_excursion[i] = stop;
+                    S->st.time, i + 1, xp < 0 ? "lower" : "upper", xp, stroke);
+        S->st.stop_excursion[i] = stop;
     }
 }
 
@@ -218,10 +232,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         if (logger) logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: missing instance name");
         return NULL;
     }
-    if (fmuType != fmi2ModelExchange) {
-        if (logger)
-            logger(env, name, fmi2Error, "logStatusError",
-                   "fmi2Instantiate: this FMU supports Model Exchange only");
+    if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) {
+        if (logger) logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: unknown fmuType");
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, SP_MODEL_GUID) != 0) {
@@ -239,9 +251,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     strcpy(nm, instanceName);
     S->name = nm;
+    S->type = fmuType;
+    if (fmuType == fmi2CoSimulation) {
+        SP_Msg msg;
+        if (sp_integrator_new(&S->integ, &msg) != SP_OK) {
+            if (logger) logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: could not set up CVODE");
+            free(nm);
+            free(S);
+            return NULL;
+        }
+    }
     S->logger = logger;
     S->env = env;
-    S->mode = MODE_INSTANTIATED;
+    S->st.mode = MODE_INSTANTIATED;
     for (int k = LOG_WARNING; k <= LOG_FATAL; k++) S->log_on[k] = 1;
     S->log_on[LOG_EVENTS] = loggingOn ? 1 : 0;
     set_start_values(S);
@@ -251,6 +273,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c) {
     Instance *S = (Instance *)c;
     if (!S) return;
+    sp_integrator_free(S->integ);
     free(S->name);
     free(S);
 }
@@ -287,14 +310,14 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     if (stopTimeDefined && !(stopTime >= startTime))
         return fail(S, fmi2Error, "fmi2SetupExperiment", "stopTime %g is before startTime %g",
                     stopTime, startTime);
-    S->time = startTime;
+    S->st.time = startTime;
     return fmi2OK;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     BEGIN("fmi2EnterInitializationMode", MODE_INSTANTIATED)
-    S->mode = MODE_INIT;
-    S->init_valid = 0;
+    S->st.mode = MODE_INIT;
+    S->st.init_valid = 0;
     return fmi2OK;
 }
 
@@ -304,24 +327,24 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
      * call fmi2Reset. */
     fmi2Status st = ensure_eval(S, "fmi2ExitInitializationMode");
     if (st != fmi2OK) return fmi2Error;
-    S->mode = MODE_EVENT;
+    S->st.mode = S->type == fmi2CoSimulation ? MODE_STEP : MODE_EVENT;
     log_msg(S, fmi2OK, LOG_EVENTS, "initialised at rest at pose0 (%g, %g, %g, %g, %g, %g)",
-            S->P.pose0[0], S->P.pose0[1], S->P.pose0[2], S->P.pose0[3], S->P.pose0[4],
-            S->P.pose0[5]);
+            S->st.P.pose0[0], S->st.P.pose0[1], S->st.P.pose0[2], S->st.P.pose0[3], S->st.P.pose0[4],
+            S->st.P.pose0[5]);
     check_excursions(S);
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
-    BEGIN("fmi2Terminate", MODE_EVENT | MODE_CONT)
-    S->mode = MODE_TERMINATED;
+    BEGIN("fmi2Terminate", MODE_EVENT | MODE_CONT | MODE_STEP)
+    S->st.mode = MODE_TERMINATED;
     return fmi2OK;
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
     BEGIN("fmi2Reset", MODE_ANY)
-    S->mode = MODE_INSTANTIATED;
-    S->time = 0.0;
+    S->st.mode = MODE_INSTANTIATED;
+    S->st.time = 0.0;
     set_start_values(S);
     return fmi2OK;
 }
@@ -336,23 +359,24 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (!v) return fail(S, fmi2Error, "fmi2GetReal", "unknown value reference %u", vr[k]);
         fmi2Status st;
         switch (v->kind) {
-        case SP_VK_PARAM: value[k] = *(const double *)((const char *)&S->P + v->pos); break;
-        case SP_VK_INPUT: value[k] = *(const double *)((const char *)&S->in + v->pos); break;
+        case SP_VK_PARAM: value[k] = *(const double *)((const char *)&S->st.P + v->pos); break;
+        case SP_VK_INPUT: value[k] = *(const double *)((const char *)&S->st.in + v->pos); break;
+        case SP_VK_SPARAM: value[k] = *(const double *)((const char *)&S->st.solver + v->pos); break;
         case SP_VK_STATE:
             if ((st = ensure_initial(S, "fmi2GetReal")) != fmi2OK) return st;
-            value[k] = S->x[v->pos];
+            value[k] = S->st.x[v->pos];
             /* a stuck piston's velocity is exactly 0 (the state may carry solver rounding) */
-            if (v->pos % 5 == SP_K_X_POS_DOT && S->IP.frictionModel == SP_FRICTION_STICK_SLIP &&
-                S->M.slip[v->pos / 5] == 0)
+            if (v->pos % 5 == SP_K_X_POS_DOT && S->st.IP.frictionModel == SP_FRICTION_STICK_SLIP &&
+                S->st.M.slip[v->pos / 5] == 0)
                 value[k] = 0.0;
             break;
         case SP_VK_DERIV:
             if ((st = ensure_eval(S, "fmi2GetReal")) != fmi2OK) return st;
-            value[k] = S->ev.dx[v->pos];
+            value[k] = S->st.ev.dx[v->pos];
             break;
         case SP_VK_OUTPUT:
             if ((st = ensure_eval(S, "fmi2GetReal")) != fmi2OK) return st;
-            value[k] = *(const double *)((const char *)&S->ev.out + v->pos);
+            value[k] = *(const double *)((const char *)&S->st.ev.out + v->pos);
             break;
         default: return fail(S, fmi2Error, "fmi2GetReal", "%s is not a Real variable", v->name);
         }
@@ -362,7 +386,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[]) {
-    BEGIN("fmi2SetReal", MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
+    BEGIN("fmi2SetReal", MODE_SETTABLE)
     if (nvr > 0 && (!vr || !value)) return fail(S, fmi2Error, "fmi2SetReal", "NULL argument");
     /* Check everything first, so that a refused call changes nothing. */
     for (size_t k = 0; k < nvr; k++) {
@@ -370,25 +394,31 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (!v) return fail(S, fmi2Error, "fmi2SetReal", "unknown value reference %u", vr[k]);
         if (v->kind == SP_VK_IPARAM || v->kind == SP_VK_STUCK)
             return fail(S, fmi2Error, "fmi2SetReal", "%s is not a Real variable", v->name);
-        if (v->kind != SP_VK_PARAM && v->kind != SP_VK_INPUT)
+        if (v->kind != SP_VK_PARAM && v->kind != SP_VK_INPUT && v->kind != SP_VK_SPARAM)
             return fail(S, fmi2Error, "fmi2SetReal", "%s is calculated by the model and cannot be set",
                         v->name);
-        if (v->kind == SP_VK_PARAM && !(S->mode & (MODE_INSTANTIATED | MODE_INIT)))
+        if (v->kind == SP_VK_PARAM && !(S->st.mode & (MODE_INSTANTIATED | MODE_INIT)))
             return fail(S, fmi2Error, "fmi2SetReal",
                         "%s is a fixed parameter: it can only be set before initialization ends",
                         v->name);
         if (!isfinite(value[k]))
             return fail(S, fmi2Error, "fmi2SetReal", "value %g for %s is not finite; not applied",
                         value[k], v->name);
+        if (v->kind == SP_VK_SPARAM && (v->pos == offsetof(SP_SolverParams, h_max)
+                                            ? !(value[k] >= 0)
+                                            : !(value[k] > 0 && value[k] < 1)))
+            return fail(S, fmi2Error, "fmi2SetReal", "invalid parameter %s: %g is out of range; not applied",
+                        v->name, value[k]);
     }
     for (size_t k = 0; k < nvr; k++) {
         const SP_Var *v = find_var(vr[k]);
-        if (v->kind == SP_VK_PARAM) *(double *)((char *)&S->P + v->pos) = value[k];
-        else *(double *)((char *)&S->in + v->pos) = value[k];
+        if (v->kind == SP_VK_PARAM) *(double *)((char *)&S->st.P + v->pos) = value[k];
+        else if (v->kind == SP_VK_SPARAM) *(double *)((char *)&S->st.solver + v->pos) = value[k];
+        else *(double *)((char *)&S->st.in + v->pos) = value[k];
     }
     if (nvr > 0) {
-        S->ev_valid = 0;
-        if (S->mode & (MODE_INSTANTIATED | MODE_INIT)) S->init_valid = 0;
+        S->st.ev_valid = 0;
+        if (S->st.mode & (MODE_INSTANTIATED | MODE_INIT)) S->st.init_valid = 0;
     }
     return fmi2OK;
 }
@@ -408,25 +438,25 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (size_t k = 0; k < nvr; k++) {
         const SP_Var *v = find_kind(S, "fmi2GetInteger", vr[k], SP_VK_IPARAM, "Integer");
         if (!v) return fmi2Error;
-        value[k] = *(const int *)((const char *)&S->IP + v->pos);
+        value[k] = *(const int *)((const char *)&S->st.IP + v->pos);
     }
     return fmi2OK;
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    BEGIN("fmi2SetInteger", MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
+    BEGIN("fmi2SetInteger", MODE_SETTABLE)
     if (nvr > 0 && (!vr || !value)) return fail(S, fmi2Error, "fmi2SetInteger", "NULL argument");
     for (size_t k = 0; k < nvr; k++) {
         const SP_Var *v = find_kind(S, "fmi2SetInteger", vr[k], SP_VK_IPARAM, "Integer parameter");
         if (!v) return fmi2Error;
-        if (!(S->mode & (MODE_INSTANTIATED | MODE_INIT)))
+        if (!(S->st.mode & (MODE_INSTANTIATED | MODE_INIT)))
             return fail(S, fmi2Error, "fmi2SetInteger",
                         "%s is a fixed parameter: it can only be set before initialization ends", v->name);
     }
-    for (size_t k = 0; k < nvr; k++) *(int *)((char *)&S->IP + find_var(vr[k])->pos) = value[k];
+    for (size_t k = 0; k < nvr; k++) *(int *)((char *)&S->st.IP + find_var(vr[k])->pos) = value[k];
     if (nvr > 0) {
-        S->ev_valid = 0;
-        S->init_valid = 0;
+        S->st.ev_valid = 0;
+        S->st.init_valid = 0;
     }
     return fmi2OK;
 }
@@ -439,13 +469,13 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (size_t k = 0; k < nvr; k++) {
         const SP_Var *v = find_kind(S, "fmi2GetBoolean", vr[k], SP_VK_STUCK, "Boolean");
         if (!v) return fmi2Error;
-        value[k] = (S->IP.frictionModel == SP_FRICTION_STICK_SLIP && S->M.slip[v->pos] == 0) ? fmi2True : fmi2False;
+        value[k] = (S->st.IP.frictionModel == SP_FRICTION_STICK_SLIP && S->st.M.slip[v->pos] == 0) ? fmi2True : fmi2False;
     }
     return fmi2OK;
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    BEGIN("fmi2SetBoolean", MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
+    BEGIN("fmi2SetBoolean", MODE_SETTABLE)
     (void)value;
     if (nvr == 0) return fmi2OK;
     const SP_Var *v = vr ? find_var(vr[0]) : NULL;
@@ -462,48 +492,235 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    BEGIN("fmi2SetString", MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT)
+    BEGIN("fmi2SetString", MODE_SETTABLE)
     (void)value;
     if (nvr == 0) return fmi2OK;
     return fail(S, fmi2Error, "fmi2SetString", "unknown value reference %u", vr ? vr[0] : 0u);
 }
 
-/* ---- FMU state, directional derivatives: not offered by this version ---------------------- */
+/* ---- FMU state ---------------------------------------------------------------------------
+ * fmi2GetFMUstate copies the whole State (it has no pointers). At a communication point the CS
+ * solver holds nothing else (CVODE restarts from x at every fmi2DoStep), so a restored state
+ * reproduces the following steps bit for bit. Serialization writes the fields one by one in an
+ * explicit, versioned little-endian format:
+ *   "SPFS" | u32 version | u32 length of the whole buffer | u32 n_params | u32 n_states
+ *   | i32 fmuType | fields (below) | u32 FNV-1a checksum of everything before it          */
+
+#define FMUSTATE_MAGIC 0x53504653u /* "SPFS" */
+#define FMUSTATE_VERSION 1u
+
+typedef struct {
+    unsigned magic;
+    State st;
+} Snapshot;
+
+static Snapshot *as_snapshot(fmi2FMUstate p) {
+    Snapshot *s = (Snapshot *)p;
+    return (s && s->magic == FMUSTATE_MAGIC) ? s : NULL;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    BEGIN("fmi2GetFMUstate", MODE_ANY)
+    if (!FMUstate) return fail(S, fmi2Error, "fmi2GetFMUstate", "NULL argument");
+    Snapshot *snap = *FMUstate ? as_snapshot(*FMUstate) : (Snapshot *)calloc(1, sizeof(Snapshot));
+    if (!snap) return fail(S, fmi2Error, "fmi2GetFMUstate", "*FMUstate is neither NULL nor a state of this FMU");
+    snap->magic = FMUSTATE_MAGIC;
+    snap->st = S->st;
+    *FMUstate = snap;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    BEGIN("fmi2SetFMUstate", MODE_ANY)
+    Snapshot *snap = as_snapshot(FMUstate);
+    if (!snap) return fail(S, fmi2Error, "fmi2SetFMUstate", "not a state of this FMU");
+    S->st = snap->st;
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    BEGIN("fmi2FreeFMUstate", MODE_ANY)
+    if (!FMUstate || !*FMUstate) return fmi2OK;
+    Snapshot *snap = as_snapshot(*FMUstate);
+    if (!snap) return fail(S, fmi2Error, "fmi2FreeFMUstate", "not a state of this FMU");
+    snap->magic = 0;
+    free(snap);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+/* Writer and reader of the byte format; a NULL buffer only counts. */
+typedef struct {
+    unsigned char *buf;
+    size_t pos, cap;
+    int bad;
+} Bytes;
+
+static void put_u32(Bytes *b, unsigned v) {
+    if (b->buf && b->pos + 4 <= b->cap)
+        for (int k = 0; k < 4; k++) b->buf[b->pos + k] = (unsigned char)(v >> (8 * k));
+    b->pos += 4;
+}
+static void put_i32(Bytes *b, int v) { put_u32(b, (unsigned)v); }
+static void put_f64(Bytes *b, double v) {
+    unsigned long long u;
+    memcpy(&u, &v, 8);
+    put_u32(b, (unsigned)(u & 0xffffffffu));
+    put_u32(b, (unsigned)(u >> 32));
+}
+static unsigned get_u32(Bytes *b) {
+    if (b->pos + 4 > b->cap) {
+        b->bad = 1;
+        return 0;
+    }
+    unsigned v = 0;
+    for (int k = 0; k < 4; k++) v |= (unsigned)b->buf[b->pos + k] << (8 * k);
+    b->pos += 4;
+    return v;
+}
+static int get_i32(Bytes *b) { return (int)get_u32(b); }
+static double get_f64(Bytes *b) {
+    unsigned long long lo = get_u32(b), hi = get_u32(b);
+    unsigned long long u = lo | (hi << 32);
+    double v;
+    memcpy(&v, &u, 8);
+    return v;
+}
+static unsigned fnv1a(const unsigned char *p, size_t n) {
+    unsigned h = 2166136261u;
+    for (size_t k = 0; k < n; k++) h = (h ^ p[k]) * 16777619u;
+    return h;
+}
+
+#define N_PARAM_DOUBLES (sizeof(SP_Params) / sizeof(double))
+#define N_SOLVER_DOUBLES (sizeof(SP_SolverParams) / sizeof(double))
+
+/* The fields, in format order; the same function writes (dir = 0) and reads (dir = 1). */
+static void fields(Bytes *b, State *st, int dir) {
+#define F64(v) (dir ? (void)((v) = get_f64(b)) : put_f64(b, (v)))
+#define I32(v) (dir ? (void)((v) = get_i32(b)) : put_i32(b, (v)))
+    int mode = (int)st->mode;
+    I32(mode);
+    st->mode = (Mode)mode;
+    F64(st->time);
+    double *pp = (double *)&st->P;
+    for (size_t k = 0; k < N_PARAM_DOUBLES; k++) F64(pp[k]);
+    I32(st->IP.frictionModel);
+    double *pi = (double *)&st->in;
+    for (size_t k = 0; k < sizeof(SP_Inputs) / sizeof(double); k++) F64(pi[k]);
+    for (int i = 0; i < SP_NLEGS; i++) {
+        I32(st->M.slip[i]);
+        I32(st->M.lower[i]);
+        I32(st->M.upper[i]);
+        I32(st->joint_excursion[i]);
+        I32(st->stop_excursion[i]);
+    }
+    for (int k = 0; k < SP_NSTATES; k++) F64(st->x[k]);
+    for (int k = 0; k < 6; k++) F64(st->fk.pose[k]);
+    I32(st->fk.valid);
+    I32(st->init_valid);
+    double *ps = (double *)&st->solver;
+    for (size_t k = 0; k < N_SOLVER_DOUBLES; k++) F64(ps[k]);
+#undef F64
+#undef I32
+}
+
+static size_t serialize(const Instance *S, const State *st, unsigned char *buf, size_t cap) {
+    Bytes b = {buf, 0, cap, 0};
+    State copy = *st;
+    put_u32(&b, FMUSTATE_MAGIC);
+    put_u32(&b, FMUSTATE_VERSION);
+    size_t len_pos = b.pos;
+    put_u32(&b, 0); /* length, patched below */
+    put_u32(&b, (unsigned)N_PARAM_DOUBLES);
+    put_u32(&b, SP_NSTATES);
+    put_i32(&b, (int)S->type);
+    fields(&b, &copy, 0);
+    size_t total = b.pos + 4;
+    if (buf && total <= cap) {
+        Bytes l = {buf, len_pos, cap, 0};
+        put_u32(&l, (unsigned)total);
+        put_u32(&b, fnv1a(buf, b.pos));
+    } else {
+        b.pos += 4;
+    }
+    return total;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    BEGIN("fmi2SerializedFMUstateSize", MODE_ANY)
+    Snapshot *snap = as_snapshot(FMUstate);
+    if (!snap || !size) return fail(S, fmi2Error, "fmi2SerializedFMUstateSize", "not a state of this FMU");
+    *size = serialize(S, &snap->st, NULL, 0);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    BEGIN("fmi2SerializeFMUstate", MODE_ANY)
+    Snapshot *snap = as_snapshot(FMUstate);
+    if (!snap || !serializedState) return fail(S, fmi2Error, "fmi2SerializeFMUstate", "not a state of this FMU");
+    size_t need = serialize(S, &snap->st, NULL, 0);
+    if (size < need)
+        return fail(S, fmi2Error, "fmi2SerializeFMUstate", "buffer of %u bytes is too small (%u needed)",
+                    (unsigned)size, (unsigned)need);
+    serialize(S, &snap->st, (unsigned char *)serializedState, size);
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate) {
+    BEGIN("fmi2DeSerializeFMUstate", MODE_ANY)
+    const char *fn = "fmi2DeSerializeFMUstate";
+    if (!serializedState || !FMUstate) return fail(S, fmi2Error, fn, "NULL argument");
+    Bytes b = {(unsigned char *)serializedState, 0, size, 0};
+    if (size < 28 || get_u32(&b) != FMUSTATE_MAGIC)
+        return fail(S, fmi2Error, fn, "not a serialized state of StewartPneumatic (bad magic or too short)");
+    unsigned version = get_u32(&b), total = get_u32(&b);
+    if (version != FMUSTATE_VERSION)
+        return fail(S, fmi2Error, fn, "serialized state format version %u is not supported (this FMU writes %u)",
+                    version, FMUSTATE_VERSION);
+    if (total != size)
+        return fail(S, fmi2Error, fn, "serialized state is %u bytes long but says %u: truncated or padded",
+                    (unsigned)size, total);
+    b.pos = size - 4;
+    unsigned checksum = get_u32(&b);
+    if (fnv1a(b.buf, size - 4) != checksum)
+        return fail(S, fmi2Error, fn, "serialized state checksum mismatch: the buffer is corrupted");
+    b.pos = 12;
+    unsigned np = get_u32(&b), nx = get_u32(&b);
+    int type = get_i32(&b);
+    if (np != N_PARAM_DOUBLES || nx != SP_NSTATES)
+        return fail(S, fmi2Error, fn, "serialized state is of another model version (%u parameters, %u states)", np, nx);
+    if (type != (int)S->type)
+        return fail(S, fmi2Error, fn, "serialized state is of a %s instance, this one is %s",
+                    type == fmi2CoSimulation ? "Co-Simulation" : "Model Exchange",
+                    S->type == fmi2CoSimulation ? "Co-Simulation" : "Model Exchange");
+    State st = S->st; /* derived fields (ev, G) are recomputed below */
+    fields(&b, &st, 1);
+    if (b.bad || b.pos != size - 4) return fail(S, fmi2Error, fn, "serialized state has an inconsistent length");
+    int mode_ok = st.mode == MODE_INSTANTIATED || st.mode == MODE_INIT || st.mode == MODE_EVENT ||
+                  st.mode == MODE_CONT || st.mode == MODE_STEP || st.mode == MODE_TERMINATED;
+    SP_Msg msg;
+    if (!mode_ok || !isfinite(st.time)) return fail(S, fmi2Error, fn, "serialized state has an invalid mode or time");
+    if (st.init_valid && (sp_check_params(&st.P, &msg) != SP_OK || sp_check_int_params(&st.IP, &msg) != SP_OK))
+        return fail(S, fmi2Error, fn, "serialized state has invalid parameters: %s", msg.text);
+    sp_geometry(&st.P, &st.G);
+    st.ev_valid = 0;
+    Snapshot *snap = *FMUstate ? as_snapshot(*FMUstate) : (Snapshot *)calloc(1, sizeof(Snapshot));
+    if (!snap) return fail(S, fmi2Error, fn, "*FMUstate is neither NULL nor a state of this FMU");
+    snap->magic = FMUSTATE_MAGIC;
+    snap->st = st;
+    *FMUstate = snap;
+    return fmi2OK;
+}
+
+/* ---- directional derivatives: not offered by this version ------------------------------- */
 
 #define NOT_SUPPORTED(fn, what)                                                                   \
     Instance *S = (Instance *)c;                                                                 \
     if (!S) return fmi2Error;                                                                    \
     return fail(S, fmi2Error, fn, "%s is not supported by this FMU (see modelDescription.xml)", what);
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
-    (void)s;
-    NOT_SUPPORTED("fmi2GetFMUstate", "getting the FMU state")
-}
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
-    (void)s;
-    NOT_SUPPORTED("fmi2SetFMUstate", "setting the FMU state")
-}
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
-    (void)s;
-    NOT_SUPPORTED("fmi2FreeFMUstate", "freeing an FMU state")
-}
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
-    (void)s;
-    (void)n;
-    NOT_SUPPORTED("fmi2SerializedFMUstateSize", "serializing the FMU state")
-}
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
-    (void)s;
-    (void)b;
-    (void)n;
-    NOT_SUPPORTED("fmi2SerializeFMUstate", "serializing the FMU state")
-}
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) {
-    (void)s;
-    (void)b;
-    (void)n;
-    NOT_SUPPORTED("fmi2DeSerializeFMUstate", "deserializing the FMU state")
-}
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vu[], size_t nu,
                                         const fmi2ValueReference vk[], size_t nk,
                                         const fmi2Real dvk[], fmi2Real dvu[]) {
@@ -516,11 +733,20 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     NOT_SUPPORTED("fmi2GetDirectionalDerivative", "providing directional derivatives")
 }
 
+/* Logs one mode change of the hybrid model (logEvents). */
+static void log_change(void *ctx, double t, const SP_ModeChange *ch) {
+    static const char *const KIND[] = {"sticks", "breaks away", "reverses without sticking",
+                                       "touches its lower end stop", "leaves its lower end stop",
+                                       "touches its upper end stop", "leaves its upper end stop"};
+    log_msg((Instance *)ctx, fmi2OK, LOG_EVENTS, "t = %.9g s: piston of leg %d %s (applied force %.6g N)", t,
+            ch->leg + 1, KIND[ch->kind], ch->F_app);
+}
+
 /* ---- Model Exchange ---------------------------------------------------------------------- */
 
 fmi2Status fmi2EnterEventMode(fmi2Component c) {
     BEGIN("fmi2EnterEventMode", MODE_EVENT | MODE_CONT)
-    S->mode = MODE_EVENT;
+    S->st.mode = MODE_EVENT;
     return fmi2OK;
 }
 
@@ -530,14 +756,9 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     /* docs/model.md 7.4: the sweep iterates to a consistent set of modes itself. */
     SP_ModeChange ch[SP_MAX_CHANGES];
     int states_changed = 0;
-    int n = sp_update_modes(&S->P, &S->IP, S->x, &S->M, ch, &states_changed);
-    static const char *const KIND[] = {"sticks", "breaks away", "reverses without sticking",
-                                       "touches its lower end stop", "leaves its lower end stop",
-                                       "touches its upper end stop", "leaves its upper end stop"};
-    for (int k = 0; k < n && k < SP_MAX_CHANGES; k++)
-        log_msg(S, fmi2OK, LOG_EVENTS, "t = %.9g s: piston of leg %d %s (applied force %.6g N)", S->time,
-                ch[k].leg + 1, KIND[ch[k].kind], ch[k].F_app);
-    if (n > 0 || states_changed) S->ev_valid = 0;
+    int n = sp_update_modes(&S->st.P, &S->st.IP, S->st.x, &S->st.M, ch, &states_changed);
+    for (int k = 0; k < n && k < SP_MAX_CHANGES; k++) log_change(S, S->st.time, &ch[k]);
+    if (n > 0 || states_changed) S->st.ev_valid = 0;
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
@@ -549,7 +770,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
 
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
     BEGIN("fmi2EnterContinuousTimeMode", MODE_EVENT)
-    S->mode = MODE_CONT;
+    S->st.mode = MODE_CONT;
     return fmi2OK;
 }
 
@@ -570,7 +791,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
     BEGIN("fmi2SetTime", MODE_EVENT | MODE_CONT)
     if (!isfinite(time)) return fail(S, fmi2Error, "fmi2SetTime", "time is not finite");
-    S->time = time;
+    S->st.time = time;
     return fmi2OK;
 }
 
@@ -583,8 +804,8 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
         if (isnan(x[k]))
             return fail(S, fmi2Error, "fmi2SetContinuousStates", "state %u is NaN; not applied",
                         (unsigned)k);
-    memcpy(S->x, x, sizeof S->x);
-    S->ev_valid = 0;
+    memcpy(S->st.x, x, sizeof S->st.x);
+    S->st.ev_valid = 0;
     return fmi2OK;
 }
 
@@ -595,7 +816,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
                     (unsigned)nx);
     fmi2Status st = ensure_eval(S, "fmi2GetDerivatives");
     if (st != fmi2OK) return st;
-    memcpy(dx, S->ev.dx, sizeof S->ev.dx);
+    memcpy(dx, S->st.ev.dx, sizeof S->st.ev.dx);
     return fmi2OK;
 }
 
@@ -606,7 +827,7 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real ei[], size_t ni) {
                     SP_NEVENTS, (unsigned)ni);
     fmi2Status st = ensure_eval(S, "fmi2GetEventIndicators");
     if (st != fmi2OK) return st;
-    memcpy(ei, S->ev.z, sizeof S->ev.z);
+    memcpy(ei, S->st.ev.z, sizeof S->st.ev.z);
     return fmi2OK;
 }
 
@@ -617,7 +838,7 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
                     SP_NSTATES, (unsigned)nx);
     fmi2Status st = ensure_initial(S, "fmi2GetContinuousStates");
     if (st != fmi2OK) return st;
-    memcpy(x, S->x, sizeof S->x);
+    memcpy(x, S->st.x, sizeof S->st.x);
     return fmi2OK;
 }
 
@@ -630,53 +851,89 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal
     return fmi2OK;
 }
 
-/* ---- Co-Simulation: not offered by this version (modelDescription has no CoSimulation) ---- */
+/* ---- Co-Simulation --------------------------------------------------------------------- */
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    BEGIN("fmi2DoStep", MODE_STEP)
+    (void)noSetFMUStatePriorToCurrentPoint;
+    const char *fn = "fmi2DoStep";
+    if (!(h > 0) || !isfinite(h)) return fail(S, fmi2Error, fn, "communicationStepSize %g must be > 0", h);
+    if (!(fabs(t - S->st.time) <= 1e-9 * (1.0 + fabs(t))))
+        return fail(S, fmi2Error, fn, "currentCommunicationPoint %.17g is not the FMU's time %.17g", t, S->st.time);
+    SP_ModelRef m = {&S->st.P, &S->st.IP, &S->st.G, &S->st.in, &S->st.M, &S->st.fk, SP_STATE_NOMINALS,
+                     log_change, S};
+    SP_Msg msg;
+    int n_events = 0;
+    if (sp_integrate(S->integ, &m, &S->st.solver, S->st.x, S->st.time, t + h, &n_events, &msg) != SP_OK)
+        return fail(S, fmi2Discard, fn, "step from t = %.9g s by %g s not done, the FMU stays at t = %.9g s: %s",
+                    S->st.time, h, S->st.time, msg.text);
+    S->st.time = t + h;
+    S->st.ev_valid = 0;
+    fmi2Status st = ensure_eval(S, fn);
+    if (st != fmi2OK) return st;
+    check_excursions(S);
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    BEGIN("fmi2CancelStep", MODE_STEP)
+    return fail(S, fmi2Error, "fmi2CancelStep", "fmi2DoStep is synchronous: there is no step to cancel");
+}
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[]) {
+    BEGIN("fmi2SetRealInputDerivatives", MODE_SETTABLE)
     (void)vr;
-    (void)nvr;
     (void)order;
     (void)value;
-    NOT_SUPPORTED("fmi2SetRealInputDerivatives", "Co-Simulation")
+    if (nvr == 0) return fmi2OK;
+    return fail(S, fmi2Error, "fmi2SetRealInputDerivatives", "inputs are held over a step (canInterpolateInputs = false)");
 }
+
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[]) {
+    BEGIN("fmi2GetRealOutputDerivatives", MODE_AFTER_INST)
     (void)vr;
-    (void)nvr;
     (void)order;
     (void)value;
-    NOT_SUPPORTED("fmi2GetRealOutputDerivatives", "Co-Simulation")
+    if (nvr == 0) return fmi2OK;
+    return fail(S, fmi2Error, "fmi2GetRealOutputDerivatives", "output derivatives are not provided (MaxOutputDerivativeOrder = 0)");
 }
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePrior) {
-    (void)t;
-    (void)h;
-    (void)noSetFMUStatePrior;
-    NOT_SUPPORTED("fmi2DoStep", "Co-Simulation")
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    BEGIN("fmi2GetStatus", MODE_AFTER_INST)
+    if (!value) return fail(S, fmi2Error, "fmi2GetStatus", "NULL argument");
+    if (s != fmi2DoStepStatus) return fmi2Discard;
+    *value = fmi2OK; /* fmi2DoStep is synchronous: never pending */
+    return fmi2OK;
 }
-fmi2Status fmi2CancelStep(fmi2Component c) { NOT_SUPPORTED("fmi2CancelStep", "Co-Simulation") }
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v) {
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    BEGIN("fmi2GetRealStatus", MODE_AFTER_INST)
+    if (!value) return fail(S, fmi2Error, "fmi2GetRealStatus", "NULL argument");
+    if (s != fmi2LastSuccessfulTime) return fmi2Discard;
+    *value = S->st.time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    BEGIN("fmi2GetIntegerStatus", MODE_AFTER_INST)
     (void)s;
-    (void)v;
-    NOT_SUPPORTED("fmi2GetStatus", "Co-Simulation")
+    (void)value;
+    return fmi2Discard;
 }
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
-    (void)s;
-    (void)v;
-    NOT_SUPPORTED("fmi2GetRealStatus", "Co-Simulation")
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    BEGIN("fmi2GetBooleanStatus", MODE_AFTER_INST)
+    if (!value) return fail(S, fmi2Error, "fmi2GetBooleanStatus", "NULL argument");
+    if (s != fmi2Terminated) return fmi2Discard;
+    *value = fmi2False;
+    return fmi2OK;
 }
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) {
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    BEGIN("fmi2GetStringStatus", MODE_AFTER_INST)
     (void)s;
-    (void)v;
-    NOT_SUPPORTED("fmi2GetIntegerStatus", "Co-Simulation")
-}
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
-    (void)s;
-    (void)v;
-    NOT_SUPPORTED("fmi2GetBooleanStatus", "Co-Simulation")
-}
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) {
-    (void)s;
-    (void)v;
-    NOT_SUPPORTED("fmi2GetStringStatus", "Co-Simulation")
+    (void)value;
+    return fmi2Discard;
 }

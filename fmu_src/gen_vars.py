@@ -64,6 +64,9 @@ def classify(name, causality, vtype):
             return "SP_VK_OUTPUT", f"offsetof(SP_Outputs, {m.group(1)}[{int(m.group(2)) - 1}])"
         fail(f"output {name} has no place in SP_Outputs")
     if causality == "parameter":
+        m = re.fullmatch(r"cs\.(rtol|atol|h_max)", name)
+        if m:
+            return "SP_VK_SPARAM", f"offsetof(SP_SolverParams, {m.group(1)})"
         m = re.fullmatch(r"pose0\.(\w+)", name)
         if m and m.group(1) in POSE:
             return "SP_VK_PARAM", f"offsetof(SP_Params, pose0[{POSE.index(m.group(1))}])"
@@ -94,7 +97,7 @@ def main(xml_path, out_path):
         counts[kind] = counts.get(kind, 0) + 1
         start = real.get("start")
         nominal = real.get("nominal", "1.0")
-        if kind in ("SP_VK_PARAM", "SP_VK_IPARAM", "SP_VK_INPUT") and start is None:
+        if kind in ("SP_VK_PARAM", "SP_VK_IPARAM", "SP_VK_SPARAM", "SP_VK_INPUT") and start is None:
             fail(f"{name} needs a start value")
         if kind == "SP_VK_STATE":
             state_index_of_var[index] = pos
@@ -124,11 +127,12 @@ def main(xml_path, out_path):
     w = out.append
     w("/* Generated from modelDescription.xml by fmu_src/gen_vars.py. Do not edit. */")
     w("#ifndef SP_MODEL_VARS_H\n#define SP_MODEL_VARS_H\n")
-    w("#include <stddef.h>\n\n#include \"physics.h\"\n")
+    w("#include <stddef.h>\n\n#include \"integrator.h\"\n#include \"physics.h\"\n")
     w(f'#define SP_MODEL_GUID "{guid}"')
     w(f"#define SP_NUMBER_OF_VARIABLES {len(rows)}\n")
     w("typedef enum {\n    SP_VK_PARAM,  /* Real parameter: pos = offset in SP_Params */\n"
       "    SP_VK_IPARAM, /* Integer parameter: pos = offset in SP_IntParams */\n"
+      "    SP_VK_SPARAM, /* tunable solver parameter (Co-Simulation): pos = offset in SP_SolverParams */\n"
       "    SP_VK_INPUT,  /* Real input: pos = offset in SP_Inputs */\n"
       "    SP_VK_STATE,  /* continuous state: pos = state index */\n"
       "    SP_VK_DERIV,  /* state derivative: pos = state index */\n"
@@ -148,6 +152,7 @@ def main(xml_path, out_path):
     for struct, kind in checks:
         w(f"/* every field of {struct} is a variable of modelDescription.xml */")
         w(f"typedef char sp_check_{struct}[(sizeof({struct}) == {counts.get(kind, 0)} * sizeof(double)) ? 1 : -1];")
+    w(f"typedef char sp_check_SP_SolverParams[(sizeof(SP_SolverParams) == {counts.get('SP_VK_SPARAM', 0)} * sizeof(double)) ? 1 : -1];")
     w("/* every field of SP_IntParams is an Integer parameter */")
     w(f"typedef char sp_check_SP_IntParams[(sizeof(SP_IntParams) == {counts.get('SP_VK_IPARAM', 0)} * sizeof(int)) ? 1 : -1];")
     w(f"typedef char sp_check_stuck[({counts.get('SP_VK_STUCK', 0)} == SP_NLEGS) ? 1 : -1];")

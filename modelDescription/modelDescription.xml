@@ -13,15 +13,33 @@
   <ModelExchange
     modelIdentifier="StewartPneumatic"
     canNotUseMemoryManagementFunctions="true"
-    canGetAndSetFMUstate="false"
-    canSerializeFMUstate="false"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
     providesDirectionalDerivative="false">
     <SourceFiles>
       <File name="fmi2_glue.c"/>
       <File name="physics.c"/>
       <File name="linalg.c"/>
+      <File name="integrator.c"/>
     </SourceFiles>
   </ModelExchange>
+  <CoSimulation
+    modelIdentifier="StewartPneumatic"
+    canHandleVariableCommunicationStepSize="true"
+    canInterpolateInputs="false"
+    canRunAsynchronuously="false"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false">
+    <SourceFiles>
+      <File name="fmi2_glue.c"/>
+      <File name="physics.c"/>
+      <File name="linalg.c"/>
+      <File name="integrator.c"/>
+    </SourceFiles>
+  </CoSimulation>
   <UnitDefinitions>
     <Unit name="1"><BaseUnit/></Unit>
     <Unit name="J/(kg.K)"><BaseUnit m="2" s="-2" K="-1"/></Unit>
@@ -43,6 +61,7 @@
     <Unit name="m3"><BaseUnit m="3"/></Unit>
     <Unit name="rad"><BaseUnit rad="1"/></Unit>
     <Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Events: initialisation, stick-slip transitions, end-stop contacts"/>
@@ -725,6 +744,18 @@
     <!-- index 168 -->
     <ScalarVariable name="leg[6].F_fr" valueReference="276" description="Seal friction force on the piston of leg 6, opposing positive x_pos_dot (stuck: the static friction that balances the applied force)" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
+    </ScalarVariable>
+    <!-- index 169 -->
+    <ScalarVariable name="cs.rtol" valueReference="350" description="Co-Simulation: relative tolerance of the embedded CVODE (BDF) solver" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="1e-14" max="0.1" start="1e-06"/>
+    </ScalarVariable>
+    <!-- index 170 -->
+    <ScalarVariable name="cs.atol" valueReference="351" description="Co-Simulation: absolute tolerance of the embedded solver, per unit of a state's nominal value (atol_k = cs.atol * nominal_k)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="1e-14" max="0.1" start="1e-06"/>
+    </ScalarVariable>
+    <!-- index 171 -->
+    <ScalarVariable name="cs.h_max" valueReference="352" description="Co-Simulation: largest internal step of the embedded solver (0: unlimited)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="s" min="0.0" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
