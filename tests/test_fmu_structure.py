@@ -67,9 +67,15 @@ def test_only_fmi2_symbols_are_exported(fmu_path, tmp_path):
     assert "fmi2GetDerivatives" in syms and "fmi2Instantiate" in syms
 
 
-def test_source_fmu_builds_with_fmpy_and_gives_the_same_results(fmu_path, tmp_path):
-    """fmpy.build.build_platform_binary compiles sources/ alone; the rebuilt binary must simulate
-    exactly like the shipped one (same code, same compiler: agreement to 1e-9 relative allows for
+SUNDIALS_STATIC = " ".join(f"/usr/lib/x86_64-linux-gnu/lib{n}.a" for n in
+                           ("sundials_cvode", "sundials_nvecserial", "sundials_sunlinsoldense", "sundials_sunmatrixdense"))
+
+
+@pytest.mark.parametrize("fmi_type", ["ModelExchange", "CoSimulation"])
+def test_source_fmu_builds_with_fmpy_and_gives_the_same_results(fmu_path, tmp_path, fmi_type):
+    """fmpy.build.build_platform_binary compiles sources/ (with SUNDIALS' CVODE from the system,
+    as the documentation says: Co-Simulation embeds it); the rebuilt binary must simulate
+    like the shipped one (same code, same compiler: agreement to 1e-9 relative allows for
     different optimisation flags, far below any physical difference)."""
     from fmpy import extract
     from fmpy.build import build_platform_binary
@@ -77,13 +83,14 @@ def test_source_fmu_builds_with_fmpy_and_gives_the_same_results(fmu_path, tmp_pa
     d = tmp_path / "unzipped"
     extract(str(fmu_path), str(d))
     (d / "binaries" / "linux64" / "StewartPneumatic.so").unlink()
-    build_platform_binary(str(d))
+    build_platform_binary(str(d), cmake_options={"CMAKE_C_STANDARD_LIBRARIES:STRING": SUNDIALS_STATIC + " -lm"})
     assert (d / "binaries" / "linux64" / "StewartPneumatic.so").exists()
     rebuilt = tmp_path / "rebuilt.fmu"
     shutil.make_archive(str(rebuilt.with_suffix("")), "zip", d)
     rebuilt.with_suffix(".zip").rename(rebuilt)
     sig = np.array([(0.0, 2.0), (0.3, 2.0)], dtype=[("time", float), ("u[1]", float)])
-    kw = dict(stop_time=0.3, output_interval=0.01, relative_tolerance=1e-8, input=sig, output=["pose.z", "leg[1].d"])
+    kw = dict(fmi_type=fmi_type, stop_time=0.3, output_interval=0.01, relative_tolerance=1e-8, input=sig,
+              output=["pose.z", "leg[1].d"])
     a = simulate_fmu(str(fmu_path), **kw)
     b = simulate_fmu(str(rebuilt), **kw)
     assert np.allclose(a["leg[1].d"], b["leg[1].d"], rtol=1e-9, atol=0)

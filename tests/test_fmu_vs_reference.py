@@ -7,8 +7,12 @@ from fmpy import simulate_fmu
 
 import reference as ref
 from harness import INPUT_NAMES, Instance, held_input_signal
+from stewartpneumatic import simulate_held
 
-P = ref.load_params()
+# These tests are of the core model (smooth friction, docs/model.md 7): the hybrid stick-slip
+# model is compared in test_fmu_vs_reference_hybrid.py.
+SMOOTH = {"frictionModel": 1}
+P = ref.load_params(**SMOOTH)
 RNG_SEED = 20261214
 
 
@@ -32,6 +36,7 @@ def random_state(rng):
 @pytest.fixture(scope="module")
 def inst(fmu_path):
     i = Instance(fmu_path)
+    i.fmu.setInteger([i.vr["frictionModel"]], [1])
     i.initialize()
     yield i
     i.free()
@@ -89,9 +94,10 @@ def test_initial_equilibrium_matches_reference(fmu_path):
     params = {"pose0.x": 0.02, "pose0.beta": -0.1, "pose0.gamma": 0.12, "c_B[1]": 0.03, "c_B[3]": 0.05}
     inputs = {"F_ext[2]": 40.0, "M_ext[1]": -8.0}
     i = Instance(fmu_path)
+    i.fmu.setInteger([i.vr["frictionModel"]], [1])
     i.initialize(params=params, inputs=inputs)
     x = i.states()
-    want = ref.initial_state(ref.load_params(**params), F_ext=(0, 40.0, 0), M_ext=(-8.0, 0, 0))
+    want = ref.initial_state(ref.load_params(**params, **SMOOTH), F_ext=(0, 40.0, 0), M_ext=(-8.0, 0, 0))
     assert np.allclose(x, want, rtol=1e-9, atol=1e-12)
     dx = i.derivatives()
     # at rest: accelerations are rounding of ~1e3 N forces over ~1 kg (< 1e-8 m/s^2)
@@ -136,20 +142,16 @@ TRAJ_OUT = ([f"pose.{n}" for n in ("x", "y", "z", "alpha", "beta", "gamma")]
 
 @pytest.mark.parametrize("name", ["valve steps", "valve sines", "external wrench", "large tilt"])
 def test_trajectory_matches_reference(fmu_path, name):
-    """fmpy ME (CVODE, rtol 1e-8, atol = rtol * nominal) vs reference.simulate (Radau, rtol 1e-8)
-    on identical held inputs. Measured on the valve-step scenario: 2e-9 m on leg lengths,
-    2e-9 rad on angles, 0.017 Pa on pressures. Bounds: 5e-8 m and rad (25x; the global error
-    of two rtol-1e-8 integrations), 1 Pa on pressures (1e-5 relative of ~1e5 Pa), rod force
-    0.5 N (rod deflection error 2.5e-7 m times k_rod 2e6 N/m). A one-sample (1 ms) shift of an
-    input, or any modelling difference, shows up as 1e-4..1e-3 m."""
+    """FMU through fmpy's FMU2Model and CVODE (stewartpneumatic.simulate_held: inputs held exactly
+    on each interval; rtol 1e-8, atol = rtol * nominal) vs reference.simulate (Radau, rtol 1e-8)
+    on identical held inputs. Measured on the valve-step scenario: 2e-9 m on leg lengths, 2e-9
+    rad on angles, 0.017 Pa on pressures. Bounds: 5e-8 m and rad (25x; the global error of two
+    rtol-1e-8 integrations), 1 Pa on pressures (1e-5 relative of ~1e5 Pa), rod force 0.5 N (rod
+    deflection error 2.5e-7 m times k_rod 2e6 N/m). A one-sample (1 ms) shift of an input, or any
+    modelling difference, shows up as 1e-4..1e-3 m."""
     t, U, params = _scenario(name)
-    sig = held_input_signal(t, U)
-    a = simulate_fmu(str(fmu_path), stop_time=float(t[-1]), output_interval=DT, input=sig,
-                     relative_tolerance=RTOL, start_values=params, output=TRAJ_OUT)
-    _, first = np.unique(a["time"], return_index=True)   # input events record two rows
-    a = a[first]
-    assert np.allclose(a["time"], t, atol=1e-12)
-    b = ref.simulate(ref.load_params(**params), t, U, rtol=RTOL)
+    a = simulate_held(t, U, TRAJ_OUT, start_values={**params, **SMOOTH}, rtol=RTOL, fmu_path=fmu_path)
+    b = ref.simulate(ref.load_params(**params, **SMOOTH), t, U, rtol=RTOL)
     moved = {}
     for n in TRAJ_OUT:
         err = np.max(np.abs(a[n] - b[n]))
@@ -160,12 +162,41 @@ def test_trajectory_matches_reference(fmu_path, name):
     assert max(moved[f"leg[{i}].d"] for i in range(1, 7)) > 5e-3
 
 
-def test_at_rest_stays_at_rest(fmu_path):
-    """u = 0 from the equilibrium at pose0: after 2 s the pose has not moved by more than the
-    integration error (rtol 1e-8 on a state at exact equilibrium: measured < 1e-12 m)."""
-    r = simulate_fmu(str(fmu_path), stop_time=2.0, output_interval=0.01, relative_tolerance=RTOL,
+@pytest.mark.parametrize("fmi_type", ["ModelExchange", "CoSimulation"])
+def test_fmpy_simulate_fmu_matches_reference(fmu_path, fmi_type):
+    """The plain user path, fmpy.simulate_fmu, in both interfaces, on the valve-step scenario.
+    ME: fmpy's root function applies the interpolated input at CVODE's trial times (the FMU has
+    event indicators), which moves each input change by ~1e-7 s: measured 9e-7 m on the pose.
+    CS: the embedded CVODE at cs.rtol = 1e-8 (atol = 1e-8 nominal), 1 ms communication steps.
+    Bound 5e-6 m / rad: still two orders below a 1 ms input shift (1e-4..1e-3 m)."""
+    t, U, params = _scenario("valve steps")
+    sv = {**params, **SMOOTH}
+    if fmi_type == "CoSimulation":
+        sv.update({"cs.rtol": RTOL, "cs.atol": RTOL})
+    a = simulate_fmu(str(fmu_path), fmi_type=fmi_type, stop_time=float(t[-1]), output_interval=DT,
+                     input=held_input_signal(t, U), relative_tolerance=RTOL, start_values=sv, output=TRAJ_OUT)
+    _, first = np.unique(a["time"], return_index=True)   # input events record two rows (ME)
+    a = a[first]
+    assert np.allclose(a["time"], t, atol=1e-12)
+    b = ref.simulate(ref.load_params(**params, **SMOOTH), t, U, rtol=RTOL)
+    for n in TRAJ_OUT:
+        if n.startswith("pose.") or n.endswith(".d"):
+            err = np.max(np.abs(a[n] - b[n]))
+            assert err < 5e-6, f"{fmi_type}: {n} differs by {err:g}"
+
+
+@pytest.mark.parametrize("friction_model", [1, 2])
+def test_at_rest_stays_at_rest(fmu_path, friction_model):
+    """u = 0 from the equilibrium at pose0, 2 s, fmpy ME. Stick-slip: every piston is stuck and
+    the platform rests exactly (measured 1.7e-15 m at any tolerance). Smooth friction: the
+    pistons sit on a regularised friction law (a stiff damper), so the pose wanders within the
+    solver's tolerance: measured 1.7e-8 / 3.5e-9 / 2e-13 m at rtol 1e-8 / 1e-9 / 1e-10 (it
+    scales with the tolerance: integration error, not a drift of the model). At rtol 1e-10 the
+    bound 1e-10 m, rad holds for both with a margin of 500."""
+    r = simulate_fmu(str(fmu_path), fmi_type="ModelExchange", stop_time=2.0, output_interval=0.01,
+                     relative_tolerance=1e-10, start_values={"frictionModel": friction_model},
                      output=["pose.x", "pose.y", "pose.z", "pose.alpha", "pose.beta", "pose.gamma", "vel[3]"])
     pose0 = [P[f"pose0.{n}"] for n in ("x", "y", "z", "alpha", "beta", "gamma")]
     for n, p0 in zip(["pose.x", "pose.y", "pose.z", "pose.alpha", "pose.beta", "pose.gamma"], pose0):
-        assert np.max(np.abs(r[n] - p0)) < 1e-9, n
-    assert np.max(np.abs(r["vel[3]"])) < 1e-9
+        assert np.max(np.abs(r[n] - p0)) < 1e-10, n
+    assert np.max(np.abs(r["vel[3]"])) < 1e-10

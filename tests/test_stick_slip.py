@@ -80,7 +80,8 @@ def test_breakaway_through_fmpy_simulate_fmu(fmu_path):
     0.1 % of the 1 ms sample, while breaking away at F_c0 instead of F_s0 would be 25 ms early."""
     P = _params(fmu_path)
     t, U = _ramp()
-    r = simulate_fmu(str(fmu_path), stop_time=float(t[-1]), output_interval=DT, input=held_input_signal(t, U),
+    r = simulate_fmu(str(fmu_path), fmi_type="ModelExchange", stop_time=float(t[-1]), output_interval=DT,
+                     input=held_input_signal(t, U),
                      relative_tolerance=1e-8, output=["leg[1].stuck", "leg[1].x_pos", "leg[1].x_pos_dot"])
     k = np.argmax(~r["leg[1].stuck"].astype(bool))
     want = analytic_breakaway(P, r["leg[1].x_pos"][0], t, U[:, 0])
