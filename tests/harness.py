@@ -117,3 +117,51 @@ def held_input_signal(t, inputs, names=INPUT_NAMES):
     for j, n in enumerate(names):
         sig[n] = inputs[idx_u, j]
     return sig
+
+
+class CSInstance:
+    """One Co-Simulation instance (fmpy FMU2Slave), messages collected like Instance."""
+
+    def __init__(self, fmu_path, name="cs", logging_on=False):
+        from fmpy.fmi2 import FMU2Slave
+        self.dir, self.md = _unzip(fmu_path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.messages = []
+
+        def log(env, instance, status, category, message):
+            self.messages.append((status, category.decode(), message.decode()))
+
+        self._logger = fmi2CallbackLoggerTYPE(log)
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = self._logger
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        self.time = 0.0
+
+    def initialize(self, params=None, inputs=None, int_params=None):
+        self.fmu.setupExperiment(startTime=0.0)
+        if int_params:
+            self.fmu.setInteger([self.vr[k] for k in int_params], list(int_params.values()))
+        if params:
+            self.set_named(params)
+        self.fmu.enterInitializationMode()
+        if inputs:
+            self.set_named(inputs)
+        self.fmu.exitInitializationMode()
+
+    def set_named(self, values: dict):
+        self.fmu.setReal([self.vr[n] for n in values], [float(v) for v in values.values()])
+
+    def get(self, *names):
+        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
+
+    def step(self, h):
+        self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+        self.time += h
+
+    def texts(self):
+        return [m[2] for m in self.messages]
+
+    def free(self):
+        self.fmu.freeInstance()   # not freeLibrary: see Instance.free
