@@ -27,11 +27,12 @@ Jacobian of s. 3.  Each leg has its own discrete controller, sampled at 1 kHz, s
 (d_ref_dot is analytic, so the D-on-measurement + Kd d_ref_dot pair is kick-free; gains and
 their justification: class Gains.)
 
-The plant is an FMI 2.0 Model Exchange FMU (default: exact stick-slip friction with state events),
-driven by stewartpneumatic.Plant: fmpy's FMU2Model and its SUNDIALS CVODE (BDF, rtol 1e-6,
-atol = rtol * nominal, as fmpy.simulate_fmu sets it up), with CVODE re-initialised at every
-sample (an exact zero-order hold) and at every state event (fmi2NewDiscreteStates in between).
-fmpy.simulate_fmu(step_finished=...) would not restart CVODE when the callback changes an input.
+The plant is the FMU (default: exact stick-slip friction with state events) as a Co-Simulation
+slave: one fmi2DoStep of 1 ms per controller sample, the FMU's embedded CVODE (BDF, cs.rtol =
+cs.atol = 1e-6) locating the stick-slip events inside each step (stewartpneumatic.CSPlant).
+--interface me drives the Model Exchange interface instead, with fmpy's CVODE
+(stewartpneumatic.Plant: re-initialised at every sample, an exact zero-order hold, and at every
+state event).
 
 Writes <out-dir>/default_scenario.csv and .png and prints RMS/peak tracking errors of z [mm] and
 roll [deg] (evaluated after the fade-in), the peak valve voltage and the wall time.
@@ -50,7 +51,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from stewartpneumatic import Plant  # noqa: E402  (exact zero-order hold, state events)
+from stewartpneumatic import CSPlant, Plant  # noqa: E402
 
 FMU_PATH = ROOT / "dist" / "StewartPneumatic.fmu"
 DEFAULT_OUT_DIR = ROOT / "results"
@@ -211,12 +212,13 @@ def csv_columns():
     return cols
 
 
-def simulate_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL):
+def simulate_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, interface="cs"):
     """Run the closed loop; returns (structured array with csv_columns(), FMU messages, u_max).
     Row k holds the sample at t_k = k Ts: reference, measured outputs, and the voltage u_k that
     the controller computed from them and held on [t_k, t_k+1)."""
     gains = gains or Gains()
-    plant = Plant(ensure_fmu(fmu_path), rtol=rtol, instance_name="default_scenario")
+    cls = {"cs": CSPlant, "me": Plant}[interface]
+    plant = cls(ensure_fmu(fmu_path), rtol=rtol, instance_name="default_scenario")
     try:
         par = {v.name: float(v.start) for v in plant.md.modelVariables
                if v.causality == "parameter" and v.start is not None}
@@ -319,18 +321,19 @@ def plot_results(rec, u_max, path):
 
 
 def run(duration=5.0, out_dir=DEFAULT_OUT_DIR, plot=True, *, gains=None, fmu_path=FMU_PATH,
-        rtol=RTOL, verbose=False):
+        rtol=RTOL, verbose=False, interface="cs"):
     """Run the default scenario; write <out_dir>/default_scenario.csv (and .png if plot).
     Returns a dict of metrics (errors after the fade-in, t >= 0.5 s) plus 'wall_time_s',
     'csv', 'png', 'gains', 'warnings' (messages the FMU logged) and 'result' (the recorded
     structured array, row k = sample t_k = k * 1 ms, columns as in the CSV)."""
     out_dir = Path(out_dir)
     t0 = _time.perf_counter()
-    rec, messages, u_max = simulate_closed_loop(duration, gains, fmu_path, rtol)
+    rec, messages, u_max = simulate_closed_loop(duration, gains, fmu_path, rtol, interface)
     wall = _time.perf_counter() - t0
     res = metrics(rec, u_max, t_from=min(T_FADE, duration))
     res["wall_time_s"] = wall
     res["duration_s"] = float(duration)
+    res["interface"] = interface
     csv_path = out_dir / "default_scenario.csv"
     write_csv(rec, csv_path)
     res["csv"] = str(csv_path)
@@ -349,7 +352,9 @@ def run(duration=5.0, out_dir=DEFAULT_OUT_DIR, plot=True, *, gains=None, fmu_pat
 def summary(res):
     lines = [
         f"default scenario: {res['duration_s']:g} s, heave 30 mm + roll 3 deg at {F_REF:g} Hz, "
-        f"per-leg PID+FF at {1 / TS:g} Hz",
+        f"per-leg PID+FF at {1 / TS:g} Hz, "
+        + {"cs": "Co-Simulation (the FMU's embedded CVODE, 1 ms fmi2DoStep)",
+           "me": "Model Exchange (fmpy's CVODE)"}[res["interface"]],
         f"  z    error (t >= {res['eval_from_s']:g} s): RMS {res['rms_z_mm']:.3f} mm, "
         f"peak {res['peak_z_mm']:.3f} mm",
         f"  roll error (t >= {res['eval_from_s']:g} s): RMS {res['rms_roll_deg']:.4f} deg, "
@@ -372,11 +377,13 @@ def main(argv=None):
     ap.add_argument("--out-dir", type=Path, default=DEFAULT_OUT_DIR)
     ap.add_argument("--no-plot", action="store_true")
     ap.add_argument("--fmu", type=Path, default=FMU_PATH)
+    ap.add_argument("--interface", choices=("cs", "me"), default="cs",
+                    help="cs: Co-Simulation, 1 ms fmi2DoStep (default); me: Model Exchange with fmpy's CVODE")
     for f, v in asdict(Gains()).items():
         ap.add_argument(f"--{f}", type=float, default=v, help=f"controller parameter {f} (default {v:g}, see class Gains)")
     a = ap.parse_args(argv)
     gains = Gains(**{f: getattr(a, f) for f in asdict(Gains())})
-    res = run(a.duration, a.out_dir, not a.no_plot, gains=gains, fmu_path=a.fmu)
+    res = run(a.duration, a.out_dir, not a.no_plot, gains=gains, fmu_path=a.fmu, interface=a.interface)
     print(summary(res))
     return res
 

@@ -163,3 +163,60 @@ def simulate_held(t, inputs, outputs, start_values=None, rtol=1e-8, fmu_path=FMU
         res["events"] = p.event_log()
         res["messages"] = list(p.messages)
     return res
+
+
+class CSPlant:
+    """One Co-Simulation instance (the FMU's embedded CVODE); the same interface as Plant:
+    set() holds inputs from now on, advance(t_next) is one fmi2DoStep to t_next."""
+
+    def __init__(self, fmu_path=FMU_PATH, start_values=None, inputs0=None, rtol=1e-6,
+                 instance_name="plant", logging_on=False):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+        self._dir = tempfile.mkdtemp(prefix="sp_plant_")
+        extract(str(fmu_path), self._dir)
+        self.md = read_model_description(self._dir)
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.vr = {n: v.valueReference for n, v in self.vars.items()}
+        self.messages = []
+
+        def log(env, instance, status, category, message):
+            self.messages.append((int(status), category.decode(), message.decode()))
+
+        self._logger = fmi2CallbackLoggerTYPE(log)
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = self._logger
+        f = self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._dir,
+                                 modelIdentifier=self.md.coSimulation.modelIdentifier,
+                                 instanceName=instance_name)
+        f.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        f.setupExperiment(startTime=0.0)
+        Plant._set_start(self, {"cs.rtol": rtol, "cs.atol": rtol, **(start_values or {})})
+        f.enterInitializationMode()
+        if inputs0:
+            self.set(inputs0)
+        f.exitInitializationMode()
+        self.time = 0.0
+
+    get = Plant.get
+    get_bool = Plant.get_bool
+    event_log = Plant.event_log
+
+    def set(self, values: dict):
+        self.fmu.setReal([self.vr[k] for k in values], [float(v) for v in values.values()])
+
+    def advance(self, t_next):
+        self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=t_next - self.time)
+        self.time = t_next
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        self.fmu.fmi2FreeInstance(self.fmu.component)  # not freeLibrary: see Plant.close
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+    __enter__ = Plant.__enter__
+    __exit__ = Plant.__exit__

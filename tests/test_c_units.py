@@ -41,16 +41,20 @@ def test_physics_unit_tests_clean_under_asan_ubsan(asan_build):
     assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
 
 
-def test_fmi_glue_clean_under_asan_ubsan(asan_build):
-    r = _run([asan_build / "bench_derivatives", 3000], ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
+@pytest.mark.parametrize("prog,args,needle", [
+    ("bench_derivatives", ["3000"], "ns per call (3000 calls"),     # ME glue
+    ("bench_dostep", ["300"], "us per step (300 steps"),            # CS glue + embedded CVODE
+])
+def test_fmi_glue_clean_under_asan_ubsan(asan_build, prog, args, needle):
+    r = _run([asan_build / prog, *args], ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
              UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "ns per call (3000 calls" in r.stdout
+    assert needle in r.stdout
     assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
 
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
-@pytest.mark.parametrize("prog,args", [("test_physics", []), ("bench_derivatives", ["500"])])
+@pytest.mark.parametrize("prog,args", [("test_physics", []), ("bench_derivatives", ["500"]), ("bench_dostep", ["50"])])
 def test_clean_under_valgrind(fmu_path, prog, args):
     exe = ROOT / "build" / "release" / prog
     r = _run(["valgrind", "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect",
