@@ -714,23 +714,92 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     return fmi2OK;
 }
 
-/* ---- directional derivatives: not offered by this version ------------------------------- */
+/* ---- directional derivatives -------------------------------------------------------------
+ * Central differences of the physics along the seed direction, in the current discrete modes
+ * (no events), with the step scaled by the knowns' nominal values: h = 1e-6 / max_k |dv_k| /
+ * nominal_k, so every known moves by at most 1e-6 of its nominal. Forward kinematics converges
+ * to rounding in these evaluations (SP_FKCache.tight), so the quotients are smooth functions of
+ * the knowns: truncation error O(h^2) ~ 1e-12 and rounding error ~ eps / 1e-6 ~ 1e-10,
+ * relative to the nominal scales. Knowns: states and inputs; unknowns: derivatives, Real
+ * outputs and states. */
 
-#define NOT_SUPPORTED(fn, what)                                                                   \
-    Instance *S = (Instance *)c;                                                                 \
-    if (!S) return fmi2Error;                                                                    \
-    return fail(S, fmi2Error, fn, "%s is not supported by this FMU (see modelDescription.xml)", what);
+static fmi2Status eval_at(Instance *S, const double x[SP_NSTATES], const SP_Inputs *in, SP_FKCache *fk,
+                          SP_Eval *ev, const char *fn) {
+    SP_Msg msg;
+    if (sp_eval(&S->st.P, &S->st.IP, &S->st.G, &S->st.M, in, x, fk, ev, &msg) != SP_OK)
+        return fail(S, fmi2Discard, fn, "the model cannot be evaluated at the perturbed point: %s", msg.text);
+    return fmi2OK;
+}
 
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vu[], size_t nu,
-                                        const fmi2ValueReference vk[], size_t nk,
-                                        const fmi2Real dvk[], fmi2Real dvu[]) {
-    (void)vu;
-    (void)nu;
-    (void)vk;
-    (void)nk;
-    (void)dvk;
-    (void)dvu;
-    NOT_SUPPORTED("fmi2GetDirectionalDerivative", "providing directional derivatives")
+static double unknown_value(const Instance *S, const SP_Var *v, const double x[SP_NSTATES], const SP_Eval *ev) {
+    if (v->kind == SP_VK_DERIV) return ev->dx[v->pos];
+    if (v->kind == SP_VK_STATE) return x[v->pos];
+    (void)S;
+    return *(const double *)((const char *)&ev->out + v->pos);
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    BEGIN("fmi2GetDirectionalDerivative", MODE_INIT | MODE_EVENT | MODE_CONT | MODE_STEP | MODE_TERMINATED)
+    const char *fn = "fmi2GetDirectionalDerivative";
+    if ((nUnknown && (!vUnknown_ref || !dvUnknown)) || (nKnown && (!vKnown_ref || !dvKnown)))
+        return fail(S, fmi2Error, fn, "NULL argument");
+    fmi2Status st = ensure_eval(S, fn);
+    if (st != fmi2OK) return st;
+    double dx[SP_NSTATES] = {0}, scale = 0.0;
+    SP_Inputs du;
+    memset(&du, 0, sizeof du);
+    for (size_t k = 0; k < nKnown; k++) {
+        const SP_Var *v = find_var(vKnown_ref[k]);
+        if (!v) return fail(S, fmi2Error, fn, "unknown value reference %u", vKnown_ref[k]);
+        if (!isfinite(dvKnown[k])) return fail(S, fmi2Error, fn, "seed for %s is not finite", v->name);
+        if (v->kind == SP_VK_STATE) dx[v->pos] += dvKnown[k];
+        else if (v->kind == SP_VK_INPUT) *(double *)((char *)&du + v->pos) += dvKnown[k];
+        else return fail(S, fmi2Error, fn, "%s is not a known (a state or an input)", v->name);
+        double r = fabs(dvKnown[k]) / v->nominal;
+        if (r > scale) scale = r;
+    }
+    const SP_Var *unk[256];
+    for (size_t k = 0; k < nUnknown; k++) {
+        const SP_Var *v = find_var(vUnknown_ref[k]);
+        if (!v) return fail(S, fmi2Error, fn, "unknown value reference %u", vUnknown_ref[k]);
+        if (v->kind != SP_VK_DERIV && v->kind != SP_VK_OUTPUT && v->kind != SP_VK_STATE)
+            return fail(S, fmi2Error, fn, "%s is not an unknown (a derivative, a Real output or a state)", v->name);
+        if (k < 256) unk[k] = v;
+    }
+    if (scale == 0.0) { /* zero seed: zero derivative */
+        for (size_t k = 0; k < nUnknown; k++) dvUnknown[k] = 0.0;
+        return fmi2OK;
+    }
+    const double h = 1e-6 / scale;
+    double xp[SP_NSTATES], xm[SP_NSTATES];
+    SP_Inputs ip = S->st.in, im = S->st.in;
+    const double *pu = (const double *)&du;
+    double *pp = (double *)&ip, *pm = (double *)&im;
+    for (size_t k = 0; k < sizeof(SP_Inputs) / sizeof(double); k++) {
+        pp[k] += h * pu[k];
+        pm[k] -= h * pu[k];
+    }
+    for (int k = 0; k < SP_NSTATES; k++) {
+        xp[k] = S->st.x[k] + h * dx[k];
+        xm[k] = S->st.x[k] - h * dx[k];
+    }
+    SP_FKCache fk = S->st.fk; /* warm start from the current pose, converged to rounding */
+    fk.tight = 1;
+    SP_Eval *evp = (SP_Eval *)malloc(2 * sizeof(SP_Eval));
+    if (!evp) return fail(S, fmi2Error, fn, "out of memory");
+    SP_Eval *evm = evp + 1;
+    SP_FKCache fk2 = fk;
+    st = eval_at(S, xp, &ip, &fk, evp, fn);
+    if (st == fmi2OK) st = eval_at(S, xm, &im, &fk2, evm, fn);
+    if (st == fmi2OK)
+        for (size_t k = 0; k < nUnknown; k++) {
+            const SP_Var *v = k < 256 ? unk[k] : find_var(vUnknown_ref[k]);
+            dvUnknown[k] = (unknown_value(S, v, xp, evp) - unknown_value(S, v, xm, evm)) / (2 * h);
+        }
+    free(evp);
+    return st;
 }
 
 /* Logs one mode change of the hybrid model (logEvents). */

@@ -139,11 +139,11 @@ def main(xml_path, out_path):
       "    SP_VK_OUTPUT, /* Real output: pos = offset in SP_Outputs */\n"
       "    SP_VK_STUCK   /* Boolean output leg[i].stuck: pos = leg index */\n} SP_VarKind;\n")
     w("typedef struct {\n    unsigned vr;\n    SP_VarKind kind;\n    size_t pos;\n    const char *name;\n"
-      "    double start;\n} SP_Var;\n")
+      "    double start;\n    double nominal; /* of a Real variable (1 if not given) */\n} SP_Var;\n")
     w("/* Sorted by value reference. */")
     w("static const SP_Var SP_VARS[SP_NUMBER_OF_VARIABLES] = {")
-    for vr, kind, pos, name, start, _, _, _ in rows:
-        w(f'    {{{vr}u, {kind}, {pos}, "{name}", {c_double(start)}}},')
+    for vr, kind, pos, name, start, nominal, _, _ in rows:
+        w(f'    {{{vr}u, {kind}, {pos}, "{name}", {c_double(start)}, {c_double(nominal)}}},')
     w("};\n")
     w("static const double SP_STATE_NOMINALS[SP_NSTATES] = {")
     w("    " + ", ".join(c_double(nominals[k]) for k in range(30)))

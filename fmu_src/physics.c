@@ -70,7 +70,7 @@ SP_Status sp_check_params(const SP_Params *P, SP_Msg *msg) {
     REQUIRE(P->F_s0 >= P->F_c0, "F_s0", "the static friction force must be >= F_c0");
     REQUIRE(P->v_s > 0, "v_s", "the Stribeck velocity must be > 0");
     REQUIRE(P->v_eps > 0, "v_eps", "the friction regularisation velocity must be > 0");
-    REQUIRE(P->k_rod > 0, "k_rod", "the rod stiffness must be > 0");
+    REQUIRE(P->k_rod >= 0, "k_rod", "the rod stiffness must be >= 0 (0: pistons decoupled from the platform)");
     REQUIRE(P->c_rod >= 0, "c_rod", "the rod damping must be >= 0");
     REQUIRE(P->k_stop > 0, "k_stop", "the end-stop stiffness must be > 0");
     REQUIRE(P->c_stop >= 0, "c_stop", "the end-stop damping must be >= 0");
@@ -146,12 +146,13 @@ static void euler_rate_matrix(double alpha, double beta, double T[3][3]) {
 }
 
 SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
-                double pose[6], SP_Kin *K, int *iterations, SP_Msg *msg) {
+                double pose[6], SP_Kin *K, int *iterations, int tight, SP_Msg *msg) {
     /* eq. 16 solved by Newton-Raphson on the leg lengths: q <- q - J_q^-1 (IK(q) - d). */
-    double q[6];
+    double q[6], best_q[6], best = INFINITY;
+    SP_Kin best_K;
     memcpy(q, guess, sizeof q);
     double worst = 0.0;
-    int worst_leg = 0;
+    int worst_leg = 0, extra = 0;
     for (int it = 0; it <= SP_FK_MAXIT; it++) {
         sp_ik(G, q, K);
         double r[6];
@@ -163,7 +164,21 @@ SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double gue
                 worst_leg = i;
             }
         }
-        if (worst <= SP_FK_TOL) {
+        if (tight && worst <= SP_FK_TOL) {
+            /* polish: further Newton steps while they halve the residual (at most 3) */
+            int improved = worst < 0.5 * best;
+            if (worst < best) {
+                best = worst;
+                memcpy(best_q, q, sizeof q);
+                best_K = *K;
+            }
+            if (worst == 0.0 || !improved || ++extra > 3) {
+                *K = best_K;
+                memcpy(pose, best_q, sizeof q);
+                if (iterations) *iterations = it;
+                return SP_OK;
+            }
+        } else if (worst <= SP_FK_TOL) {
             memcpy(pose, q, sizeof q);
             if (iterations) *iterations = it;
             return SP_OK;
@@ -359,7 +374,9 @@ SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_In
     sp_lu6_solve(JT, piv, F); /* J^T F + W = 0 */
     double stroke = P->d_max - P->d_min;
     for (int i = 0; i < SP_NLEGS; i++) {
-        double xp = K.d[i] - P->d_min + F[i] / P->k_rod;
+        /* k_rod = 0 decouples pistons and platform (for the paper's separate models, eqs. 59 and
+         * 61): the pistons then sit at d - d_min with the pressure that would carry the load */
+        double xp = K.d[i] - P->d_min + (P->k_rod > 0 ? F[i] / P->k_rod : 0.0);
         if (!(xp >= 0.0 && xp <= stroke)) {
             set_msg(msg,
                     "pose0 is unreachable: leg %d needs length %.6g m (piston at %.6g m under a rod "
@@ -412,7 +429,7 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
     SP_Kin K;
     double pose[6];
     SP_Status st = sp_fk(G, d, cache->valid ? cache->pose : P->pose0, pose, &K,
-                         &ev->fk_iterations, msg);
+                         &ev->fk_iterations, cache->tight, msg);
     if (st != SP_OK) return st;
     memcpy(cache->pose, pose, sizeof pose);
     cache->valid = 1;

@@ -106,6 +106,7 @@ typedef struct {
 typedef struct {
     double pose[6];
     int valid;
+    int tight; /* converge to rounding, not just to SP_FK_TOL (for difference quotients) */
 } SP_FKCache;
 
 /* Results of one evaluation of the model at a state. */
@@ -126,8 +127,10 @@ SP_Status sp_check_params(const SP_Params *P, SP_Msg *msg);
 void sp_geometry(const SP_Params *P, SP_Geometry *G);
 void sp_rotation(double alpha, double beta, double gamma, double R[3][3]);
 void sp_ik(const SP_Geometry *G, const double pose[6], SP_Kin *K);
+/* tight: after reaching SP_FK_TOL, continue Newton while the residual still decreases (to
+ * rounding), so that the pose is a smooth function of d and not of the warm start. */
 SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
-                double pose[6], SP_Kin *K, int *iterations, SP_Msg *msg);
+                double pose[6], SP_Kin *K, int *iterations, int tight, SP_Msg *msg);
 void sp_joint_angles(const SP_Kin *K, double theta_A[SP_NLEGS], double theta_B[SP_NLEGS]);
 double sp_friction_smooth(const SP_Params *P, double v);
 double sp_end_stop(const SP_Params *P, int lower, int upper, double x_pos, double x_pos_dot);

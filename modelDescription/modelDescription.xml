@@ -15,7 +15,7 @@
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
-    providesDirectionalDerivative="false">
+    providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="fmi2_glue.c"/>
       <File name="physics.c"/>
@@ -32,7 +32,7 @@
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
-    providesDirectionalDerivative="false">
+    providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="fmi2_glue.c"/>
       <File name="physics.c"/>
@@ -75,51 +75,51 @@
   <ModelVariables>
     <!-- index 1 -->
     <ScalarVariable name="u[1]" valueReference="1" description="Valve command voltage of leg 1, saturated at u_max" causality="input" variability="continuous">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" nominal="1.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 2 -->
     <ScalarVariable name="u[2]" valueReference="2" description="Valve command voltage of leg 2, saturated at u_max" causality="input" variability="continuous">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" nominal="1.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 3 -->
     <ScalarVariable name="u[3]" valueReference="3" description="Valve command voltage of leg 3, saturated at u_max" causality="input" variability="continuous">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" nominal="1.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 4 -->
     <ScalarVariable name="u[4]" valueReference="4" description="Valve command voltage of leg 4, saturated at u_max" causality="input" variability="continuous">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" nominal="1.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 5 -->
     <ScalarVariable name="u[5]" valueReference="5" description="Valve command voltage of leg 5, saturated at u_max" causality="input" variability="continuous">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" nominal="1.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 6 -->
     <ScalarVariable name="u[6]" valueReference="6" description="Valve command voltage of leg 6, saturated at u_max" causality="input" variability="continuous">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" nominal="1.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 7 -->
     <ScalarVariable name="F_ext[1]" valueReference="7" description="External force on the platform at its reference point, base frame, component 1" causality="input" variability="continuous">
-      <Real unit="N" start="0.0"/>
+      <Real unit="N" nominal="100.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 8 -->
     <ScalarVariable name="F_ext[2]" valueReference="8" description="External force on the platform at its reference point, base frame, component 2" causality="input" variability="continuous">
-      <Real unit="N" start="0.0"/>
+      <Real unit="N" nominal="100.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 9 -->
     <ScalarVariable name="F_ext[3]" valueReference="9" description="External force on the platform at its reference point, base frame, component 3" causality="input" variability="continuous">
-      <Real unit="N" start="0.0"/>
+      <Real unit="N" nominal="100.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 10 -->
     <ScalarVariable name="M_ext[1]" valueReference="10" description="External moment on the platform about its reference point, base frame, component 1" causality="input" variability="continuous">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" nominal="10.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 11 -->
     <ScalarVariable name="M_ext[2]" valueReference="11" description="External moment on the platform about its reference point, base frame, component 2" causality="input" variability="continuous">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" nominal="10.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 12 -->
     <ScalarVariable name="M_ext[3]" valueReference="12" description="External moment on the platform about its reference point, base frame, component 3" causality="input" variability="continuous">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" nominal="10.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 13 -->
     <ScalarVariable name="leg[1].p_d" valueReference="100" description="Differential chamber pressure p_p - p_n (eq. 60), leg 1" variability="continuous" initial="calculated">
