@@ -21,18 +21,12 @@ INPUT_NAMES = ([f"u[{i}]" for i in range(1, 7)] + [f"F_ext[{k}]" for k in (1, 2,
                + [f"M_ext[{k}]" for k in (1, 2, 3)])
 
 
-class Plant:
-    """One Model Exchange instance plus its CVODE integrator.
+class _Instance:
+    """Unzips the FMU, reads its model description and collects the logger's messages."""
 
-    start_values: parameters (Real or Integer) set before initialisation; inputs0: inputs
-    present at initialisation (the equilibrium accounts for the external wrench)."""
-
-    def __init__(self, fmu_path=FMU_PATH, start_values=None, inputs0=None, rtol=1e-6,
-                 instance_name="plant", logging_on=False):
+    def _open(self, fmu_path):
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Model, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-        from fmpy.simulation import Input
-        from fmpy.sundials import CVodeSolver
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
         self._dir = tempfile.mkdtemp(prefix="sp_plant_")
         extract(str(fmu_path), self._dir)
@@ -47,6 +41,57 @@ class Plant:
         self._logger = fmi2CallbackLoggerTYPE(log)  # keep the ctypes callbacks alive
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = self._logger
+
+    def _set_start(self, values):
+        reals = {k: v for k, v in values.items() if self.vars[k].type == "Real"}
+        ints = {k: v for k, v in values.items() if self.vars[k].type == "Integer"}
+        if reals:
+            self.fmu.setReal([self.vr[k] for k in reals], [float(v) for v in reals.values()])
+        if ints:
+            self.fmu.setInteger([self.vr[k] for k in ints], [int(v) for v in ints.values()])
+
+    def get(self, names):
+        """Real outputs/states/parameters by name."""
+        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
+
+    def get_bool(self, names):
+        return np.array(self.fmu.getBoolean([self.vr[n] for n in names]), dtype=bool)
+
+    def event_log(self):
+        """The logEvents messages (mode changes) so far."""
+        return [m[2] for m in self.messages if m[1] == "logEvents"]
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        # Only the instance: fmpy's freeLibrary passes the 64-bit dlopen handle through an untyped
+        # ctypes call, which can unload the library under other live instances.
+        self.fmu.fmi2FreeInstance(self.fmu.component)
+        self.solver = None
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class Plant(_Instance):
+    """One Model Exchange instance plus its CVODE integrator.
+
+    start_values: parameters (Real or Integer) set before initialisation; inputs0: inputs
+    present at initialisation (the equilibrium accounts for the external wrench)."""
+
+    def __init__(self, fmu_path=FMU_PATH, start_values=None, inputs0=None, rtol=1e-6,
+                 instance_name="plant", logging_on=False):
+        from fmpy.fmi2 import FMU2Model
+        from fmpy.simulation import Input
+        from fmpy.sundials import CVodeSolver
+
+        self._open(fmu_path)
         f = self.fmu = FMU2Model(guid=self.md.guid, unzipDirectory=self._dir,
                                  modelIdentifier=self.md.modelExchange.modelIdentifier,
                                  instanceName=instance_name)
@@ -68,14 +113,6 @@ class Plant:
                                   input=Input(f, self.md, None), startTime=0.0, relativeTolerance=rtol)
         self.n_events = 0  # counted from t = 0 on
 
-    def _set_start(self, values):
-        reals = {k: v for k, v in values.items() if self.vars[k].type == "Real"}
-        ints = {k: v for k, v in values.items() if self.vars[k].type == "Integer"}
-        if reals:
-            self.fmu.setReal([self.vr[k] for k in reals], [float(v) for v in reals.values()])
-        if ints:
-            self.fmu.setInteger([self.vr[k] for k in ints], [int(v) for v in ints.values()])
-
     def _event_update(self):
         more, changed = True, False
         while more:
@@ -84,13 +121,6 @@ class Plant:
             if terminate:
                 raise RuntimeError(f"the FMU requested termination at t = {self.time}")
         return changed
-
-    def get(self, names):
-        """Real outputs/states/parameters by name."""
-        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
-
-    def get_bool(self, names):
-        return np.array(self.fmu.getBoolean([self.vr[n] for n in names]), dtype=bool)
 
     def set(self, values: dict):
         """Set inputs (held from now on) and restart the integrator at the current time."""
@@ -114,27 +144,6 @@ class Plant:
                 self.fmu.enterContinuousTimeMode()
                 self.solver.reset(t)
         self.time = t_next
-
-    def event_log(self):
-        """The logEvents messages (mode changes) so far."""
-        return [m[2] for m in self.messages if m[1] == "logEvents"]
-
-    def close(self):
-        try:
-            self.fmu.terminate()
-        except Exception:
-            pass
-        # Only the instance: fmpy's freeLibrary passes the 64-bit dlopen handle through an untyped
-        # ctypes call, which can unload the library under other live instances.
-        self.fmu.fmi2FreeInstance(self.fmu.component)
-        del self.solver
-        shutil.rmtree(self._dir, ignore_errors=True)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def simulate_held(t, inputs, outputs, start_values=None, rtol=1e-8, fmu_path=FMU_PATH,
@@ -165,43 +174,26 @@ def simulate_held(t, inputs, outputs, start_values=None, rtol=1e-8, fmu_path=FMU
     return res
 
 
-class CSPlant:
+class CSPlant(_Instance):
     """One Co-Simulation instance (the FMU's embedded CVODE); the same interface as Plant:
     set() holds inputs from now on, advance(t_next) is one fmi2DoStep to t_next."""
 
     def __init__(self, fmu_path=FMU_PATH, start_values=None, inputs0=None, rtol=1e-6,
                  instance_name="plant", logging_on=False):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.fmi2 import FMU2Slave
 
-        self._dir = tempfile.mkdtemp(prefix="sp_plant_")
-        extract(str(fmu_path), self._dir)
-        self.md = read_model_description(self._dir)
-        self.vars = {v.name: v for v in self.md.modelVariables}
-        self.vr = {n: v.valueReference for n, v in self.vars.items()}
-        self.messages = []
-
-        def log(env, instance, status, category, message):
-            self.messages.append((int(status), category.decode(), message.decode()))
-
-        self._logger = fmi2CallbackLoggerTYPE(log)
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = self._logger
+        self._open(fmu_path)
         f = self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._dir,
                                  modelIdentifier=self.md.coSimulation.modelIdentifier,
                                  instanceName=instance_name)
         f.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
         f.setupExperiment(startTime=0.0)
-        Plant._set_start(self, {"cs.rtol": rtol, "cs.atol": rtol, **(start_values or {})})
+        self._set_start({"cs.rtol": rtol, "cs.atol": rtol, **(start_values or {})})
         f.enterInitializationMode()
         if inputs0:
             self.set(inputs0)
         f.exitInitializationMode()
         self.time = 0.0
-
-    get = Plant.get
-    get_bool = Plant.get_bool
-    event_log = Plant.event_log
 
     def set(self, values: dict):
         self.fmu.setReal([self.vr[k] for k in values], [float(v) for v in values.values()])
@@ -209,14 +201,3 @@ class CSPlant:
     def advance(self, t_next):
         self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=t_next - self.time)
         self.time = t_next
-
-    def close(self):
-        try:
-            self.fmu.terminate()
-        except Exception:
-            pass
-        self.fmu.fmi2FreeInstance(self.fmu.component)  # not freeLibrary: see Plant.close
-        shutil.rmtree(self._dir, ignore_errors=True)
-
-    __enter__ = Plant.__enter__
-    __exit__ = Plant.__exit__

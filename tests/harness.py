@@ -26,10 +26,11 @@ def state_names(md):
     return [d.variable.derivative.name for d in md.derivatives]
 
 
-class Instance:
-    """One ME instance: messages (status, category, text) are collected in .messages."""
+class _Base:
+    """Unzipped FMU, value references by name, and the logger's messages (status, category,
+    text) collected in .messages."""
 
-    def __init__(self, fmu_path, name="sp", logging_on=False):
+    def _open(self, fmu_path):
         self.dir, self.md = _unzip(fmu_path)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.messages = []
@@ -40,21 +41,31 @@ class Instance:
         self._logger = fmi2CallbackLoggerTYPE(log)  # keep a reference alive
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = self._logger
+
+    def set_named(self, values: dict):
+        self.fmu.setReal([self.vr[n] for n in values], [float(v) for v in values.values()])
+
+    def get(self, *names):
+        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
+
+    def texts(self):
+        return [m[2] for m in self.messages]
+
+    def free(self):
+        # Only the instance: fmpy's freeLibrary passes the 64-bit dlopen handle through an
+        # untyped ctypes call, which can unload the library under other live instances.
+        self.fmu.freeInstance()
+
+
+class Instance(_Base):
+    """One ME instance."""
+
+    def __init__(self, fmu_path, name="sp", logging_on=False):
+        self._open(fmu_path)
         self.fmu = FMU2Model(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.modelExchange.modelIdentifier, instanceName=name)
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
         self.nx = self.md.numberOfContinuousStates
-
-    # -- helpers --------------------------------------------------------------------------
-    def set(self, **values):
-        names = [k.replace("__", ".") for k in values]
-        self.fmu.setReal([self.vr[n] for n in names], list(values.values()))
-
-    def set_named(self, values: dict):
-        self.fmu.setReal([self.vr[n] for n in values], list(values.values()))
-
-    def get(self, *names):
-        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
 
     def initialize(self, params=None, inputs=None):
         self.fmu.setupExperiment(startTime=0.0)
@@ -84,13 +95,6 @@ class Instance:
         self.fmu.fmi2GetDerivatives(self.fmu.component, dx, self.nx)
         return np.array(dx)
 
-    def texts(self):
-        return [m[2] for m in self.messages]
-
-    def free(self):
-        # Only the instance: fmpy's freeLibrary passes the 64-bit dlopen handle through an
-        # untyped ctypes call, which can unload the library under other live instances.
-        self.fmu.freeInstance()
 
 
 INPUT_NAMES = ([f"u[{i}]" for i in range(1, 7)] + [f"F_ext[{k}]" for k in (1, 2, 3)]
@@ -119,21 +123,12 @@ def held_input_signal(t, inputs, names=INPUT_NAMES):
     return sig
 
 
-class CSInstance:
+class CSInstance(_Base):
     """One Co-Simulation instance (fmpy FMU2Slave), messages collected like Instance."""
 
     def __init__(self, fmu_path, name="cs", logging_on=False):
         from fmpy.fmi2 import FMU2Slave
-        self.dir, self.md = _unzip(fmu_path)
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.messages = []
-
-        def log(env, instance, status, category, message):
-            self.messages.append((status, category.decode(), message.decode()))
-
-        self._logger = fmi2CallbackLoggerTYPE(log)
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = self._logger
+        self._open(fmu_path)
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
@@ -150,18 +145,6 @@ class CSInstance:
             self.set_named(inputs)
         self.fmu.exitInitializationMode()
 
-    def set_named(self, values: dict):
-        self.fmu.setReal([self.vr[n] for n in values], [float(v) for v in values.values()])
-
-    def get(self, *names):
-        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
-
     def step(self, h):
         self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
         self.time += h
-
-    def texts(self):
-        return [m[2] for m in self.messages]
-
-    def free(self):
-        self.fmu.freeInstance()   # not freeLibrary: see Instance.free

@@ -1,0 +1,684 @@
+"""Linear state-space models of the StewartPneumatic FMU at an operating point.
+
+    from stewartpneumatic import linearize
+    lin = linearize()                      # static equilibrium at pose0, sliding friction
+    lin.A, lin.B, lin.C, lin.D             # 30x30, 30x12, ny x30, ny x12 (SI units)
+    print(lin.modes_table()); print(lin.ranks())
+    lin.to_npz("lin.npz"); lin.to_mat("lin.mat"); sys = lin.to_control()   # python-control
+
+How the matrices are computed (docs/state_space.md): a Model Exchange instance of the FMU is
+initialised at the operating point (the FMU computes the static equilibrium itself, docs/model.md
+s. 10) and every column of
+
+    [A B] = d der(x) / d(x, u),        [C D] = d y / d(x, u)
+
+is one call of fmi2GetDirectionalDerivative with a unit seed on one known (a state or an input).
+The FMU differentiates by central differences in its current discrete modes with a step of 1e-6
+of the known's nominal value (forward kinematics converged to rounding), so the entries are
+accurate to about 1e-9 relative to the scale of their row.
+
+States (docs/model.md s. 9): per leg i = 1..6, ``leg[i].p_d, leg[i].x_pos, leg[i].x_pos_dot,
+leg[i].d, leg[i].d_dot``; inputs ``u[1..6]`` (valve voltages), ``F_ext[1..3]``, ``M_ext[1..3]``
+(external wrench at p, base frame).  All matrices act on deviations from the operating point:
+x = x0 + dx, u = u0 + du, y = y0 + dy, d(dx)/dt = dx0 + A dx + B du (dx0 = 0 at an equilibrium).
+
+Friction (the operating point is at rest, where friction is not differentiable):
+
+* ``friction='slip'`` (default): the *sliding* regime.  The FMU is instantiated with
+  frictionModel = 1 and F_c0 = F_s0 = 0: while a piston slides, the Coulomb force F_c0 sgn(v)
+  is constant and has zero derivative, so friction is exactly the viscous b v.  This is the
+  model a controller designer wants for a platform that moves.
+* ``friction='stuck'``: frictionModel = 2 (exact stick-slip), default parameters: at rest every
+  piston is stuck, its x_pos and x_pos_dot have zero derivatives (rows and columns of zeros): the
+  linearisation of the stuck mode, valid only until the pressure force breaks the piston away.
+* ``friction='smooth'``: frictionModel = 1 with the default F_c0, F_s0: the tanh-regularised law,
+  whose slope at v = 0 is b + F_s0 / v_eps = 3e4 N s/m, a very stiff damper.
+* ``friction=None``: the FMU's parameters as given in ``params`` (no preset).
+"""
+from __future__ import annotations
+
+import ctypes
+import re
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .plant import FMU_PATH, INPUT_NAMES
+
+N_LEGS = 6
+STATE_FIELDS = ("p_d", "x_pos", "x_pos_dot", "d", "d_dot")
+STATE_NAMES = [f"leg[{i}].{f}" for i in range(1, N_LEGS + 1) for f in STATE_FIELDS]
+POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
+POSE_OUTPUTS = [f"pose.{n}" for n in POSE_NAMES]
+LEG_OUTPUTS = [f"leg[{i}].d" for i in range(1, N_LEGS + 1)]
+DEFAULT_OUTPUTS = LEG_OUTPUTS + POSE_OUTPUTS
+VALVE_INPUTS = INPUT_NAMES[:6]
+
+FRICTION_PRESETS = {
+    "slip": {"frictionModel": 1, "F_c0": 0.0, "F_s0": 0.0},
+    "stuck": {"frictionModel": 2},
+    "smooth": {"frictionModel": 1},
+}
+
+# mode kinds of LinearModel.modes()
+KIND_TEXT = {
+    "integrator": "valve integrator (air mass <-> leg position)",
+    "rigid-body": "rigid-body mode on the pneumatic stiffness",
+    "rod": "piston on rod + air spring",
+    "pressure": "pressure integrator (pistons stuck)",
+    "frozen": "frozen piston state (stuck)",
+    "real": "real (overdamped) mode",
+    "other": "other",
+}
+
+
+# --------------------------------------------------------------------------- names and patterns
+def _expand(patterns, universe, what):
+    """Names from exact names or shell-style patterns ('*', '?'; brackets are literal)."""
+    out = []
+    for p in patterns:
+        if p in universe:
+            out.append(p)
+            continue
+        rx = "^" + ".*".join(".".join(re.escape(s) for s in part.split("?")) for part in p.split("*")) + "$"
+        hits = [n for n in universe if re.match(rx, n)]
+        if not hits:
+            raise KeyError(f"no {what} named or matching {p!r}")
+        out.extend(hits)
+    seen = set()
+    return [n for n in out if not (n in seen or seen.add(n))]
+
+
+# --------------------------------------------------------------------------- the model
+@dataclass
+class LinearModel:
+    """d(dx)/dt = dx0 + A dx + B du,  dy = C dx + D du  about (x0, u0, y0); SI units.
+
+    ``units`` maps every state, input and output name to its unit; ``*_nominals`` are the
+    modelDescription nominal values (used to scale the matrices for ranks and plots)."""
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    state_names: list
+    input_names: list
+    output_names: list
+    state_units: list
+    input_units: list
+    output_units: list
+    x0: np.ndarray
+    u0: np.ndarray
+    y0: np.ndarray
+    dx0: np.ndarray
+    pose0: np.ndarray
+    friction: str | None = "slip"
+    parameters: dict = field(default_factory=dict)
+    state_nominals: np.ndarray | None = None
+    input_nominals: np.ndarray | None = None
+    output_nominals: np.ndarray | None = None
+    P_pose_d: np.ndarray | None = None   # d(pose)/d(leg lengths) at x0 (J_q^-1), for mode shapes
+    fmu: str = ""
+
+    # ----------------------------------------------------------------- basic properties
+    @property
+    def n_states(self):
+        return self.A.shape[0]
+
+    @property
+    def units(self):
+        return dict(zip(self.state_names + self.input_names + self.output_names,
+                        self.state_units + self.input_units + self.output_units))
+
+    @property
+    def equilibrium_residual(self):
+        """max_i |der(x_i)| / nominal_i at the operating point [1/s] (0 at an equilibrium)."""
+        return float(np.max(np.abs(self.dx0) / self.state_nominals))
+
+    @property
+    def is_equilibrium(self):
+        """True when der(x) at the operating point is rounding noise (< 1e-6 nominal per s).
+        Not an equilibrium: u0 != 0 (the valves move the pistons), or a state given by hand."""
+        return self.equilibrium_residual < 1e-6
+
+    def index(self, names, kind="state"):
+        lst = {"state": self.state_names, "input": self.input_names, "output": self.output_names}[kind]
+        names = [names] if isinstance(names, str) else list(names)
+        return [lst.index(n) for n in _expand(names, lst, kind)]
+
+    def subsystem(self, inputs=None, outputs=None):
+        """The same model restricted to some inputs (columns of B, D) and outputs (rows of C, D);
+        names or patterns ('u[*]', 'leg[*].d')."""
+        iu = self.index(inputs, "input") if inputs is not None else list(range(len(self.input_names)))
+        iy = self.index(outputs, "output") if outputs is not None else list(range(len(self.output_names)))
+        kw = dict(self.__dict__)
+        kw.update(B=self.B[:, iu], D=self.D[np.ix_(iy, iu)], C=self.C[iy],
+                  input_names=[self.input_names[k] for k in iu],
+                  input_units=[self.input_units[k] for k in iu], u0=self.u0[iu],
+                  input_nominals=self.input_nominals[iu],
+                  output_names=[self.output_names[k] for k in iy],
+                  output_units=[self.output_units[k] for k in iy], y0=self.y0[iy],
+                  output_nominals=self.output_nominals[iy])
+        return LinearModel(**kw)
+
+    def scaled(self):
+        """(A, B, C, D) in nominal-scaled variables x = Tx xs, u = Tu us, y = Ty ys (T diagonal of
+        the nominals): dimensionless except for 1/s, all entries of comparable size."""
+        tx, tu, ty = self.state_nominals, self.input_nominals, self.output_nominals
+        return (self.A * tx[None, :] / tx[:, None], self.B * tu[None, :] / tx[:, None],
+                self.C * tx[None, :] / ty[:, None], self.D * tu[None, :] / ty[:, None])
+
+    # ----------------------------------------------------------------- exports
+    def _arrays(self):
+        return dict(A=self.A, B=self.B, C=self.C, D=self.D, x0=self.x0, u0=self.u0, y0=self.y0,
+                    dx0=self.dx0, pose0=self.pose0,
+                    state_names=np.array(self.state_names), input_names=np.array(self.input_names),
+                    output_names=np.array(self.output_names),
+                    state_units=np.array(self.state_units), input_units=np.array(self.input_units),
+                    output_units=np.array(self.output_units),
+                    state_nominals=self.state_nominals, input_nominals=self.input_nominals,
+                    output_nominals=self.output_nominals,
+                    P_pose_d=self.P_pose_d if self.P_pose_d is not None else np.zeros((0, 0)),
+                    friction=np.array(str(self.friction)),
+                    parameter_names=np.array(list(self.parameters), dtype=str),
+                    parameter_values=np.array([float(v) for v in self.parameters.values()]),
+                    fmu=np.array(self.fmu))
+
+    def to_npz(self, path):
+        """Write everything to a .npz (numpy.load(path) or LinearModel.from_npz(path))."""
+        np.savez(path, **self._arrays())
+        return Path(path)
+
+    @classmethod
+    def from_npz(cls, path):
+        z = np.load(path, allow_pickle=False)
+        lst = lambda k: [str(s) for s in z[k]]  # noqa: E731
+        fr = str(z["friction"])
+        P = z["P_pose_d"]
+        return cls(A=z["A"], B=z["B"], C=z["C"], D=z["D"], state_names=lst("state_names"),
+                   input_names=lst("input_names"), output_names=lst("output_names"),
+                   state_units=lst("state_units"), input_units=lst("input_units"),
+                   output_units=lst("output_units"), x0=z["x0"], u0=z["u0"], y0=z["y0"],
+                   dx0=z["dx0"], pose0=z["pose0"], friction=None if fr == "None" else fr,
+                   parameters=dict(zip(lst("parameter_names"), (float(v) for v in z["parameter_values"]))),
+                   state_nominals=z["state_nominals"], input_nominals=z["input_nominals"],
+                   output_nominals=z["output_nominals"], P_pose_d=P if P.size else None,
+                   fmu=str(z["fmu"]))
+
+    def to_mat(self, path):
+        """Write a MATLAB .mat file (scipy.io.savemat): A, B, C, D, x0, u0, y0, dx0, pose0 as
+        double matrices, the names and units as cell arrays of char (MATLAB: ss(A, B, C, D,
+        'StateName', state_names, 'InputName', input_names, 'OutputName', output_names))."""
+        from scipy.io import savemat
+
+        def cell(strings):
+            c = np.empty((len(strings), 1), dtype=object)
+            for k, s in enumerate(strings):
+                c[k, 0] = s
+            return c
+
+        a = self._arrays()
+        out = {k: a[k] for k in ("A", "B", "C", "D", "state_nominals", "input_nominals", "output_nominals")}
+        for k in ("x0", "u0", "y0", "dx0", "pose0"):
+            out[k] = np.asarray(a[k], float).reshape(-1, 1)
+        for k in ("state_names", "input_names", "output_names", "state_units", "input_units",
+                  "output_units"):
+            out[k] = cell(list(getattr(self, k)))
+        out["friction"] = str(self.friction)
+        out["parameter_names"] = cell(list(self.parameters))
+        out["parameter_values"] = np.array([float(v) for v in self.parameters.values()]).reshape(-1, 1)
+        savemat(path, out, oned_as="column")
+        return Path(path)
+
+    def to_control(self, inputs=None, outputs=None):
+        """python-control StateSpace (names attached).  python-control is optional: without it
+        this raises ImportError saying how to install it (``pip install control``)."""
+        try:
+            import control
+        except ImportError as e:
+            raise ImportError("LinearModel.to_control needs python-control, which is not installed "
+                              "(pip install control); the matrices are in .A/.B/.C/.D") from e
+        m = self.subsystem(inputs, outputs) if (inputs is not None or outputs is not None) else self
+        return control.ss(m.A, m.B, m.C, m.D, states=list(m.state_names), inputs=list(m.input_names),
+                          outputs=list(m.output_names))
+
+    # ----------------------------------------------------------------- linear responses
+    def discretize(self, ts):
+        """Exact zero-order-hold discretisation (Ad, Bd) for sample time ts."""
+        return zoh(self.A, self.B, ts)
+
+    def simulate(self, t, du, dx_init=None):
+        """Deviation response to inputs du[k] held on [t_k, t_k+1) (exact for the linear model,
+        t uniformly spaced; includes the drift dx0 if the point is not an equilibrium).
+        Returns (dx[len(t), n], dy[len(t), ny])."""
+        t = np.asarray(t, float)
+        du = np.atleast_2d(np.asarray(du, float))
+        if du.shape[0] == 1:
+            du = np.repeat(du, len(t), axis=0)
+        ts = t[1] - t[0]
+        if not np.allclose(np.diff(t), ts, rtol=1e-9, atol=0):
+            raise ValueError("simulate needs a uniformly spaced time grid")
+        # the drift dx0 enters as a constant extra input
+        Bx = np.hstack([self.B, self.dx0[:, None]])
+        Ad, Bd = zoh(self.A, Bx, ts)
+        x = np.zeros(self.n_states) if dx_init is None else np.asarray(dx_init, float)
+        X = np.empty((len(t), self.n_states))
+        for k in range(len(t)):
+            X[k] = x
+            x = Ad @ x + Bd @ np.append(du[k], 1.0)
+        Y = X @ self.C.T + du @ self.D.T
+        return X, Y
+
+    def freqresp(self, w, inputs=None, outputs=None):
+        """Frequency response H(j w) [len(w), ny, nu] (w in rad/s)."""
+        m = self.subsystem(inputs, outputs) if (inputs is not None or outputs is not None) else self
+        n = m.n_states
+        H = np.empty((len(w), m.C.shape[0], m.B.shape[1]), complex)
+        for k, wk in enumerate(np.asarray(w, float)):
+            H[k] = m.C @ np.linalg.solve(1j * wk * np.eye(n) - m.A, m.B) + m.D
+        return H
+
+    def zeros(self, input, output):
+        """Finite invariant zeros of the SISO channel input -> output (generalised eigenvalues
+        of the Rosenbrock pencil, in nominal-scaled variables)."""
+        from scipy.linalg import eigvals
+        m = self.subsystem([input], [output])
+        A, B, C, D = m.scaled()
+        n = A.shape[0]
+        M = np.block([[A, B], [C, D]])
+        N = np.zeros_like(M)
+        N[:n, :n] = np.eye(n)
+        z = eigvals(M, N)
+        z = z[np.isfinite(z)]
+        return z[np.abs(z) < 1e8 * max(1.0, np.max(np.abs(np.linalg.eigvals(A))))]
+
+    # ----------------------------------------------------------------- analysis
+    def eigenvalues(self):
+        return np.linalg.eigvals(self.A)
+
+    def modes(self):
+        """One row (dict) per real eigenvalue or complex pair, sorted by frequency:
+        eigenvalue (the one with Im >= 0), freq_hz (|lambda| / 2 pi, natural frequency),
+        damped_hz (Im / 2 pi), zeta (damping ratio -Re/|lambda|; 1 for a real stable
+        eigenvalue, nan for an integrator), tau_s (1/|Re| for real ones), kind (see KIND_TEXT),
+        participation (per state field p_d/x_pos/x_pos_dot/d/d_dot: summed participation
+        factors |w_k v_k|, scale-invariant, summing to 1), dominant (the leading fields),
+        shape (rigid-body modes: the pose direction of the mode, from d(pose)/d(d) applied to the
+        leg-length part of the eigenvector; rotations weighted by the platform radius r_B)."""
+        A = self.A
+        lam, V = np.linalg.eig(A)
+        W = np.linalg.inv(V)                     # rows: left eigenvectors, W V = I
+        part = np.abs(W.T * V)                   # participation p[k, i] of state k in mode i
+        scale = np.max(np.abs(lam)) if lam.size else 1.0
+        zero_tol = 1e-8 * max(scale, 1.0)
+        fields = STATE_FIELDS if self.n_states == len(STATE_NAMES) else None
+        rows = []
+        used = np.zeros(len(lam), bool)
+        order = np.argsort(np.abs(lam))
+        for i in order:
+            if used[i]:
+                continue
+            l = lam[i]
+            is_zero = abs(l) <= zero_tol
+            pair = (not is_zero) and abs(l.imag) > 1e-9 * abs(l)
+            used[i] = True
+            idx = [i]
+            if pair:                              # its conjugate
+                cand = [j for j in np.argsort(np.abs(lam - np.conj(l))) if not used[j]]
+                if cand:
+                    used[cand[0]] = True
+                    idx.append(cand[0])
+                l = l if l.imag > 0 else np.conj(l)
+            p = part[:, idx].sum(axis=1)
+            p = p / p.sum() if p.sum() > 0 else p
+            if fields:
+                pf = {f: float(p[k::5].sum()) for k, f in enumerate(fields)}
+            else:
+                pf = {}
+            wn = 0.0 if is_zero else float(abs(l))
+            zeta = float("nan") if is_zero else float(-l.real / abs(l))
+            row = dict(eigenvalue=complex(0.0) if is_zero else complex(l), freq_hz=wn / (2 * np.pi),
+                       damped_hz=0.0 if is_zero else float(abs(l.imag)) / (2 * np.pi), zeta=zeta,
+                       tau_s=(float("inf") if is_zero else (1.0 / abs(l.real) if (not pair and l.real != 0) else float("nan"))),
+                       pair=bool(pair), participation=pf, raw=np.array(l))
+            row["dominant"] = [f for f, v in sorted(pf.items(), key=lambda kv: -kv[1]) if v >= 0.15][:3]
+            row["kind"] = self._kind(row, is_zero, pair, V[:, i])
+            row["shape"] = self._shape(V[:, i]) if row["kind"] == "rigid-body" else ""
+            rows.append(row)
+        rows.sort(key=lambda r: (r["freq_hz"], r["kind"]))
+        return rows
+
+    def _kind(self, row, is_zero, pair, v):
+        pf = row["participation"]
+        if not pf:
+            return "integrator" if is_zero else "other"
+        if is_zero:
+            if pf["x_pos"] + pf["x_pos_dot"] > 0.9:
+                return "frozen"
+            if pf["p_d"] > 0.9:
+                return "pressure"
+            return "integrator"
+        if not pair:
+            return "real"
+        # rod modes: the piston moves against the platform (rod deflection x_pos - d);
+        # rigid-body modes: piston and platform move together (x_pos ~ d).
+        X = v.reshape(N_LEGS, 5)
+        defl = np.linalg.norm(X[:, 1] - X[:, 3])
+        mot = np.linalg.norm(X[:, 3]) + np.linalg.norm(X[:, 1])
+        if mot == 0:
+            return "other"
+        return "rod" if defl > 0.2 * mot else "rigid-body"
+
+    def _shape(self, v):
+        if self.P_pose_d is None:
+            return ""
+        X = v.reshape(N_LEGS, 5)
+        q = self.P_pose_d @ X[:, 3]
+        r = self.parameters.get("r_B", 0.3) if self.parameters else 0.3
+        w = np.abs(q) * np.array([1, 1, 1, r, r, r])
+        labels = ("x", "y", "z", "yaw", "pitch", "roll")
+        order = np.argsort(-w)
+        keep = [labels[k] for k in order if w[k] >= 0.3 * w[order[0]]]
+        return "+".join(keep)
+
+    def modes_table(self, fmt="text"):
+        """The modal table: identical rows (symmetric modes) merged with a multiplicity."""
+        rows = self.modes()
+        merged = []
+        for r in rows:
+            if merged:
+                m = merged[-1]
+                same = (m["kind"] == r["kind"] and
+                        abs(m["freq_hz"] - r["freq_hz"]) <= 1e-6 * max(1e-9, r["freq_hz"]) + 1e-12 and
+                        (np.isnan(m["zeta"]) and np.isnan(r["zeta"]) or abs(m["zeta"] - r["zeta"]) < 1e-6))
+                if same:
+                    m["count"] += 1
+                    if r["shape"] and r["shape"] not in m["shape"].split(" / "):
+                        m["shape"] = (m["shape"] + " / " + r["shape"]) if m["shape"] else r["shape"]
+                    continue
+            merged.append(dict(r, count=1))
+        if fmt == "rows":
+            return merged
+        md = fmt == "markdown"
+        head = ["#", "eigenvalue [1/s]", "f_n [Hz]", "zeta", "kind", "dominant states", "shape"]
+        lines = []
+        if md:
+            lines.append("| " + " | ".join(head) + " |")
+            lines.append("|" + "---|" * len(head))
+        else:
+            lines.append(f"{'#':>3}  {'eigenvalue [1/s]':>24}  {'f_n [Hz]':>9}  {'zeta':>6}  "
+                         f"{'kind':<44}  {'dominant states':<22}  shape")
+        for r in merged:
+            lam = r["eigenvalue"]
+            if r["kind"] in ("integrator", "pressure", "frozen"):
+                ev = "0"
+            elif r["pair"]:
+                ev = f"{lam.real:.4g} ± {abs(lam.imag):.4g}j"
+            else:
+                ev = f"{lam.real:.4g}"
+            cnt = r["count"] * (2 if r["pair"] else 1)
+            zs = "-" if np.isnan(r["zeta"]) else f"{r['zeta']:.3f}"
+            cells = [str(cnt), ev, f"{r['freq_hz']:.3f}", zs, KIND_TEXT[r["kind"]],
+                     ", ".join(r["dominant"]), r["shape"]]
+            if md:
+                lines.append("| " + " | ".join(cells) + " |")
+            else:
+                lines.append(f"{cells[0]:>3}  {cells[1]:>24}  {cells[2]:>9}  {cells[3]:>6}  "
+                             f"{cells[4]:<44}  {cells[5]:<22}  {cells[6]}")
+        return "\n".join(lines)
+
+    def ranks(self, inputs=None, outputs=None, rtol=1e-8):
+        """Controllability and observability ranks by the PBH (Hautus) test in nominal-scaled
+        variables: for each distinct eigenvalue lambda (clusters of repeated ones),
+        n - rank[lambda I - A, B] modes are uncontrollable and n - rank[lambda I - A; C]
+        unobservable; rank = n - the sum.  A singular value below rtol * ||[A B]|| counts as zero
+        (the entries are accurate to ~1e-9 relative).  inputs/outputs: names or patterns
+        (default: all inputs, the model's outputs).  Returns a dict with 'n',
+        'controllable', 'observable', the inputs and outputs used, and the smallest relative
+        PBH singular values over the modes ('ctrb_margin', 'obsv_margin')."""
+        m = self.subsystem(inputs, outputs) if (inputs is not None or outputs is not None) else self
+        A, B, C, _ = m.scaled()
+        n = A.shape[0]
+        lam = np.linalg.eigvals(A)
+        clusters = []
+        for l in sorted(lam, key=lambda z: (abs(z), z.imag)):
+            for c in clusters:
+                if abs(l - c[0]) <= 1e-6 * max(1.0, abs(c[0])):
+                    c[1] += 1
+                    break
+            else:
+                clusters.append([l, 1])
+
+        def deficiency(M, size, ref):
+            s = np.linalg.svd(M, compute_uv=False)
+            tol = rtol * ref
+            r = int(np.sum(s > tol))
+            smin = s[min(len(s), n) - 1] / ref
+            return min(size, n - r), smin
+
+        refc = np.linalg.norm(np.hstack([A, B]), 2)
+        refo = np.linalg.norm(np.vstack([A, C]), 2)
+        unc = uno = 0
+        mc = mo = np.inf
+        for l, size in clusters:
+            L = l * np.eye(n) - A
+            dc, sc = deficiency(np.hstack([L, B]), size, refc)
+            do, so = deficiency(np.vstack([L, C]), size, refo)
+            unc += dc
+            uno += do
+            if dc == 0:
+                mc = min(mc, sc)
+            if do == 0:
+                mo = min(mo, so)
+        return dict(n=n, controllable=n - unc, observable=n - uno, inputs=list(m.input_names),
+                    outputs=list(m.output_names), ctrb_margin=float(mc), obsv_margin=float(mo))
+
+    def summary(self):
+        lines = [f"linear model of {Path(self.fmu).name or 'the FMU'}: {self.n_states} states, "
+                 f"{len(self.input_names)} inputs, {len(self.output_names)} outputs, friction={self.friction!r}",
+                 "  operating point: pose0 = (" + ", ".join(f"{v:.6g}" for v in self.pose0) + ") m/rad, "
+                 + ("u0 = 0" if not np.any(self.u0) else
+                    "u0 = {" + ", ".join(f"{n}: {v:g}" for n, v in zip(self.input_names, self.u0) if v) + "}"),
+                 f"  equilibrium: {'yes' if self.is_equilibrium else 'NO'} "
+                 f"(max |der(x)|/nominal = {self.equilibrium_residual:.3g} 1/s)"]
+        if not self.is_equilibrium:
+            lines.append("  (not an equilibrium: the matrices are the Jacobians at this point; "
+                         "d(dx)/dt = dx0 + A dx + B du)")
+        return "\n".join(lines)
+
+
+def zoh(A, B, ts):
+    """Exact zero-order-hold discretisation: (Ad, Bd) = (e^(A ts), int_0^ts e^(A s) ds B)."""
+    from scipy.linalg import expm
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A * ts
+    M[:n, n:] = B * ts
+    E = expm(M)
+    return E[:n, :n], E[:n, n:]
+
+
+# --------------------------------------------------------------------------- linearisation
+def _open_me(fmu_path, start_values, inputs0, instance_name="linearize"):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+    tmp = tempfile.mkdtemp(prefix="sp_lin_")
+    extract(str(fmu_path), tmp)
+    md = read_model_description(tmp)
+    messages = []
+
+    def log(env, instance, status, category, message):
+        messages.append((int(status), category.decode(), message.decode()))
+
+    logger = fmi2CallbackLoggerTYPE(log)
+    cb = fmi2CallbackFunctions()
+    cb.logger = logger
+    f = FMU2Model(guid=md.guid, unzipDirectory=tmp, modelIdentifier=md.modelExchange.modelIdentifier,
+                  instanceName=instance_name)
+    f.instantiate(callbacks=cb, loggingOn=False)
+    f._sp_keep = (logger, cb, messages, tmp)   # keep the ctypes callbacks alive
+    vars_ = {v.name: v for v in md.modelVariables}
+    try:
+        f.setupExperiment(startTime=0.0)
+        reals = {k: v for k, v in start_values.items() if vars_[k].type == "Real"}
+        ints = {k: v for k, v in start_values.items() if vars_[k].type == "Integer"}
+        unknown = [k for k in start_values if k not in vars_ or vars_[k].causality != "parameter"]
+        if unknown:
+            raise KeyError(f"not parameters of the FMU: {unknown}")
+        if reals:
+            f.setReal([vars_[k].valueReference for k in reals], [float(v) for v in reals.values()])
+        if ints:
+            f.setInteger([vars_[k].valueReference for k in ints], [int(v) for v in ints.values()])
+        f.enterInitializationMode()
+        if inputs0:
+            f.setReal([vars_[k].valueReference for k in inputs0], [float(v) for v in inputs0.values()])
+        f.exitInitializationMode()
+        more = True
+        while more:
+            more, *_ = f.newDiscreteStates()
+        f.enterContinuousTimeMode()
+    except Exception as e:
+        text = "; ".join(m[2] for m in messages if m[0] != 0)
+        _close_me(f)
+        raise RuntimeError(f"the FMU could not be initialised at this operating point: {e}"
+                           + (f" ({text})" if text else "")) from e
+    return f, md, vars_
+
+
+def _close_me(f):
+    try:
+        f.terminate()
+    except Exception:
+        pass
+    # only the instance (see stewartpneumatic.plant.Plant.close)
+    try:
+        f.fmi2FreeInstance(f.component)
+    finally:
+        shutil.rmtree(f._sp_keep[3], ignore_errors=True)
+
+
+def jacobians(fmu, md, knowns, unknowns):
+    """d(unknowns)/d(knowns) of a live FMU instance (fmpy FMU2Model or FMU2Slave), one
+    fmi2GetDirectionalDerivative per known with a unit seed.  Names -> value references via md."""
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    ku = [vr[n] for n in unknowns]
+    J = np.empty((len(unknowns), len(knowns)))
+    for j, n in enumerate(knowns):
+        J[:, j] = fmu.getDirectionalDerivative(ku, [vr[n]], [1.0])
+    return J
+
+
+def _build(fmu, md, vars_, outputs, friction, fmu_path):
+    deriv_vars = [u.variable for u in md.derivatives]
+    state_vars = [v.derivative for v in deriv_vars]
+    snames = [v.name for v in state_vars]
+    real_outputs = [v.name for v in md.modelVariables
+                    if v.causality == "output" and v.type == "Real"]
+    out_universe = real_outputs + snames + [v.name for v in deriv_vars]
+    onames = _expand(outputs, out_universe, "Real output, state or derivative")
+    inames = list(INPUT_NAMES)
+    knowns = snames + inames
+    unknowns = [v.name for v in deriv_vars] + onames
+    J = jacobians(fmu, md, knowns, unknowns)
+    n, m = len(snames), len(inames)
+    A, B = J[:n, :n], J[:n, n:]
+    C, D = J[n:, :n], J[n:, n:]
+    # d(pose)/d(leg lengths) for the mode shapes
+    P = jacobians(fmu, md, [f"leg[{i}].d" for i in range(1, 7)], POSE_OUTPUTS)
+    x0 = np.array(fmu.getReal([vars_[s].valueReference for s in snames]))
+    dx0 = np.array(fmu.getReal([v.valueReference for v in deriv_vars]))
+    u0 = np.array(fmu.getReal([vars_[k].valueReference for k in inames]))
+    y0 = np.array(fmu.getReal([vars_[k].valueReference for k in onames]))
+    pose0 = np.array(fmu.getReal([vars_[f"pose0.{k}"].valueReference for k in POSE_NAMES]))
+
+    def nominal(v):
+        return float(v.nominal) if v.nominal is not None else None
+
+    def out_nominal(name):
+        v = vars_[name]
+        if v.nominal is not None:
+            return float(v.nominal)
+        if v.derivative is not None and v.derivative.nominal is not None:
+            return float(v.derivative.nominal)        # der(x): nominal of x per second
+        unit = v.unit or ""
+        return {"m": 0.1, "rad": 0.1, "m/s": 0.1, "rad/s": 0.1, "N": 100.0, "Pa": 1e5}.get(unit, 1.0)
+
+    units = lambda names: [vars_[k].unit or "" for k in names]  # noqa: E731
+    par = {v.name: (float(fmu.getReal([v.valueReference])[0]) if v.type == "Real"
+                    else int(fmu.getInteger([v.valueReference])[0]))
+           for v in md.modelVariables if v.causality == "parameter"}
+    return LinearModel(A=A, B=B, C=C, D=D, state_names=snames, input_names=inames, output_names=onames,
+                       state_units=units(snames), input_units=units(inames), output_units=units(onames),
+                       x0=x0, u0=u0, y0=y0, dx0=dx0, pose0=pose0, friction=friction, parameters=par,
+                       state_nominals=np.array([nominal(vars_[s]) or 1.0 for s in snames]),
+                       input_nominals=np.array([nominal(vars_[k]) or 1.0 for k in inames]),
+                       output_nominals=np.array([out_nominal(k) for k in onames]),
+                       P_pose_d=P, fmu=str(fmu_path))
+
+
+def linearize(pose0=None, inputs=None, friction="slip", outputs=None, params=None, state=None,
+              fmu_path=FMU_PATH):
+    """Linearise the FMU at an operating point; returns a LinearModel.
+
+    pose0    platform pose (x, y, z, alpha, beta, gamma) [m, rad] (sequence or dict by name) at
+             which the FMU initialises in static equilibrium; default the FMU's pose0.* parameters.
+    inputs   dict of input values at the operating point: F_ext[1..3], M_ext[1..3] (the FMU's
+             equilibrium accounts for the wrench present at initialisation) and u[1..6] (a
+             non-zero valve voltage is NOT an equilibrium: the pistons move; the matrices are then
+             the Jacobians at that instant and LinearModel.dx0 != 0).
+    friction 'slip' (default; the sliding regime: frictionModel 1, F_c0 = F_s0 = 0, friction =
+             b v exactly), 'stuck' (frictionModel 2 at rest: pistons frozen), 'smooth'
+             (frictionModel 1, default parameters), or None (no preset; use params).
+    outputs  names or patterns of Real outputs, states or derivatives for C and D
+             (default: leg[1..6].d and pose.*).
+    params   further parameter values {name: value}, e.g. {'k_rod': 0, 'c_rod': 0} (the rod
+             decoupled, for the paper's separate models) or {'m': 60}; applied after the friction
+             preset (setting frictionModel/F_c0/F_s0 together with a preset is an error).
+    state    optional 30 state values (docs/model.md s. 9 order) replacing the initial
+             equilibrium after initialisation: linearise about any point (the discrete modes stay
+             those of the initialisation; with friction='stuck' all pistons remain stuck).
+    """
+    params = dict(params or {})
+    if friction is not None:
+        if friction not in FRICTION_PRESETS:
+            raise ValueError(f"friction must be one of {sorted(FRICTION_PRESETS)} or None, got {friction!r}")
+        clash = set(FRICTION_PRESETS[friction]) & set(params)
+        if clash and friction != "stuck":
+            raise ValueError(f"friction={friction!r} sets {sorted(FRICTION_PRESETS[friction])}; "
+                             f"use friction=None to set {sorted(clash)} yourself")
+        start = {**FRICTION_PRESETS[friction], **params}
+    else:
+        start = params
+    if pose0 is not None:
+        if isinstance(pose0, dict):
+            start.update({f"pose0.{k}": float(v) for k, v in pose0.items()})
+        else:
+            pose0 = list(pose0)
+            if len(pose0) != 6:
+                raise ValueError("pose0 must have 6 entries (x, y, z, alpha, beta, gamma)")
+            start.update({f"pose0.{k}": float(v) for k, v in zip(POSE_NAMES, pose0)})
+    inputs = dict(inputs or {})
+    bad = [k for k in inputs if k not in INPUT_NAMES]
+    if bad:
+        raise KeyError(f"not inputs of the FMU: {bad} (inputs: {INPUT_NAMES})")
+    f, md, vars_ = _open_me(fmu_path, start, inputs)
+    try:
+        if state is not None:
+            x = np.asarray(state, float)
+            if x.shape != (md.numberOfContinuousStates,):
+                raise ValueError(f"state must have {md.numberOfContinuousStates} entries")
+            f.setContinuousStates((ctypes.c_double * len(x))(*x), len(x))
+        return _build(f, md, vars_, outputs if outputs is not None else DEFAULT_OUTPUTS, friction, fmu_path)
+    finally:
+        _close_me(f)
+
+
+def linearize_plant(plant, outputs=None, label=None):
+    """Linearise a live stewartpneumatic.Plant / CSPlant at its current state, inputs and discrete
+    modes (e.g. along a trajectory, for gain scheduling)."""
+    vars_ = {v.name: v for v in plant.md.modelVariables}
+    return _build(plant.fmu, plant.md, vars_, outputs if outputs is not None else DEFAULT_OUTPUTS,
+                  label, getattr(plant, "fmu_path", ""))
