@@ -10,6 +10,8 @@ from .dynamics import (coriolis_matrix, generalized_external_force, gravity_vect
                        jacobian_q_dot, joint_space, kinetic_energy, leg_accelerations,
                        mass_matrix, mass_matrix_partials, potential_energy, task_space)
 from .model import derivatives, initial_state, outputs
+from .hybrid import (EVENT_KINDS, N_INDICATORS, SLIP_NEG, SLIP_POS, SMOOTH, STUCK, Modes,
+                     applied_forces, event_indicators, handle_event, initial_modes)
 from .simulation import simulate
 
 __all__ = [
@@ -20,4 +22,6 @@ __all__ = [
     "joint_space", "kinetic_energy", "leg_accelerations", "mass_matrix", "mass_matrix_partials",
     "potential_energy", "task_space",
     "derivatives", "initial_state", "outputs", "simulate",
+    "EVENT_KINDS", "N_INDICATORS", "SLIP_NEG", "SLIP_POS", "SMOOTH", "STUCK", "Modes",
+    "applied_forces", "event_indicators", "handle_event", "initial_modes",
 ]

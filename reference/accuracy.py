@@ -1,7 +1,8 @@
 """Measure the reference's accuracy figures quoted in docs/reference.md.
 
     cd /work/main && .venv/bin/python -m reference.accuracy            # quick figures (~10 s)
-    cd /work/main && .venv/bin/python -m reference.accuracy --sim      # + simulation figures (~1-2 min)
+    cd /work/main && .venv/bin/python -m reference.accuracy --sim      # + simulation figures (~2 min)
+    cd /work/main && .venv/bin/python -m reference.accuracy --hybrid   # + hybrid-model figures (~1 min)
 """
 import argparse
 import time
@@ -116,30 +117,90 @@ def sims():
     inp = np.zeros((len(t), 12))
     inp[:, 0] = 0.5 * np.sin(2 * np.pi * t)
     inp[:, 3] = -0.3
-    r9 = simulate(p, t, inp, rtol=1e-9)
-    r11 = simulate(p, t, inp, rtol=1e-11)
-    rfd = simulate(p, t, inp, rtol=1e-9, jac="fd")
-    print(f"valve-sine 0.6 s: max |x(rtol 1e-9) - x(rtol 1e-11)| / nominal = "
-          f"{(np.abs(r9['x'] - r11['x']) / nom).max():.1e}; approx vs FD Newton Jacobian: "
-          f"{(np.abs(r9['x'] - rfd['x']) / nom).max():.1e}")
+    for fm in (2, 1):
+        p = load_params(frictionModel=fm)
+        r9 = simulate(p, t, inp, rtol=1e-9)
+        r11 = simulate(p, t, inp, rtol=1e-11)
+        rfd = simulate(p, t, inp, rtol=1e-9, jac="fd")
+        print(f"frictionModel {fm}, valve-sine 0.6 s: max |x(rtol 1e-9) - x(rtol 1e-11)| / nominal = "
+              f"{(np.abs(r9['x'] - r11['x']) / nom).max():.1e}; approx vs FD Newton Jacobian: "
+              f"{(np.abs(r9['x'] - rfd['x']) / nom).max():.1e}; events {r9['n_events']}")
     t = np.linspace(0, 2, 201)
-    for label in ("zero input", "1 V step on all valves at 0.1 s", "valve sine/steps"):
+    for fm in (2, 1):
+        p = load_params(frictionModel=fm)
+        for label in ("zero input", "1 V step on all valves at 0.1 s", "valve sine/steps"):
+            inp = np.zeros((len(t), 12))
+            if label.startswith("1 V"):
+                inp[t >= 0.1, :6] = 1.0
+            elif label.startswith("valve sine"):
+                inp[:, 0] = 0.5 * np.sin(2 * np.pi * t)
+                inp[:, 3] = -0.3
+                inp[t >= 1.0, 1] = 0.4
+            t0 = time.perf_counter()
+            r = simulate(p, t, inp)
+            print(f"frictionModel {fm}, 2 s, {label}, 201-point grid: "
+                  f"{time.perf_counter() - t0:.1f} s wall, {r['n_events']} events")
+
+
+def hybrid():
+    """Figures of the hybrid model quoted in docs/reference.md (the same scenarios as
+    tests/test_reference_hybrid.py)."""
+    from . import legs
+    p = load_params()
+    x0 = initial_state(p)
+    # (a) breakaway under a 1 V/s ramp held on a 1 ms grid vs the staircase integral
+    h = 1e-3
+    t = np.round(np.arange(0.0, 0.31 + h / 2, h), 12)
+    inp = np.zeros((len(t), 12))
+    inp[:, 0] = t
+    t0 = time.perf_counter()
+    r = simulate(p, t, inp, rtol=1e-9)
+    wall = time.perf_counter() - t0
+    vp, vn = legs.chamber_volumes(p, x0[1])
+    kappa = p["gamma1"] * p["R_g"] * p["T_s"] * p["k_v"] * (1 / vp + 1 / vn)
+    I = np.concatenate([[0.0], np.cumsum(inp[:-1, 0] * np.diff(t))])
+    Istar = p["F_s0"] / (p["A_pn"] * kappa)
+    m = int(np.nonzero(I >= Istar)[0][0]) - 1
+    tb = t[m] + (Istar - I[m]) / inp[m, 0]
+    print(f"ramp 1 V/s: breakaway t = {r['events'][0][0]!r} s, analytic {tb!r} s, "
+          f"diff {r['events'][0][0] - tb:.1e} s; {wall:.1f} s wall for 0.31 s")
+    # (b) reversing sine
+    for rtol in (1e-8, 1e-9):
+        h, T = 2e-3, 0.9
+        t = np.round(np.arange(0.0, T + h / 2, h), 12)
         inp = np.zeros((len(t), 12))
-        if label.startswith("1 V"):
-            inp[t >= 0.1, :6] = 1.0
-        elif label.startswith("valve sine"):
-            inp[:, 0] = 0.5 * np.sin(2 * np.pi * t)
-            inp[:, 3] = -0.3
-            inp[t >= 1.0, 1] = 0.4
+        inp[:, 0] = 1.5 * np.sin(2 * np.pi * 2.0 * t)
         t0 = time.perf_counter()
-        simulate(p, t, inp)
-        print(f"2 s default parameters, {label}, 201-point grid: {time.perf_counter() - t0:.1f} s wall")
+        r = simulate(p, t, inp, rtol=rtol)
+        wall = time.perf_counter() - t0
+        kinds = {}
+        for _, leg, kind in r["events"]:
+            kinds[kind] = kinds.get(kind, 0) + 1
+        gaps = [np.min(np.diff([e[0] for e in r["events"] if e[1] == leg]))
+                for leg in range(1, 7) if sum(e[1] == leg for e in r["events"]) > 1]
+        print(f"sine 1.5 V 2 Hz on valve 1, 0.9 s, rtol {rtol:g}: {r['n_events']} events {kinds}, "
+              f"min spacing per leg {min(gaps) * 1e3:.1f} ms; {wall:.1f} s wall")
+    # (c) end stop
+    p = load_params(**{"pose0.z": 0.455})
+    h, T = 2.5e-4, 0.12
+    t = np.round(np.arange(0.0, T + h / 2, h), 12)
+    inp = np.zeros((len(t), 12))
+    inp[:, 0] = np.where(t < 0.08, -4.0, 4.0)
+    t0 = time.perf_counter()
+    r = simulate(p, t, inp, rtol=1e-8)
+    wall = time.perf_counter() - t0
+    F_max = np.max(np.abs(p["A_pn"] * r["x"][:, 0] - r["leg[1].F"]))
+    print(f"end stop (leg 1 at -4 V into x_pos = 0): penetration {-r['x'][:, 1].min() * 1e3:.4f} mm, "
+          f"F_max/k_stop {F_max / p['k_stop'] * 1e3:.4f} mm, {r['n_events']} events; {wall:.1f} s wall")
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--sim", action="store_true")
+    ap.add_argument("--hybrid", action="store_true")
     args = ap.parse_args()
     quick()
     if args.sim:
         sims()
+    if args.hybrid:
+        hybrid()

@@ -100,3 +100,38 @@ def pressure_rate_slopes(params, p_d, x_pos, x_pos_dot, u):
            + K * V * (-A / vp ** 2 + A / vn ** 2))
     d_xd = -g1 * A * (pp / vp + pn / vn)
     return d_pd, d_x, d_xd
+
+
+# ----------------------------------------------------------------- hybrid model (docs/model.md s. 6-7)
+def end_stop_switched(params, x_pos, x_pos_dot, lower, upper):
+    """End-stop force with the contact flags of s. 7.2: each penalty acts only while its flag is
+    set (the force switches at contact events, not inside a solver step)."""
+    x_pos = np.asarray(x_pos, dtype=float)
+    x_pos_dot = np.asarray(x_pos_dot, dtype=float)
+    k, c, L = params["k_stop"], params["c_stop"], stroke(params)
+    lo = np.where(lower, np.maximum(0.0, k * (-x_pos) - c * x_pos_dot), 0.0)
+    hi = np.where(upper, -np.maximum(0.0, k * (x_pos - L) + c * x_pos_dot), 0.0)
+    return lo + hi
+
+
+def end_stop_switched_slopes(params, x_pos, x_pos_dot, lower, upper):
+    """(dF_stop/dx_pos, dF_stop/dx_pos_dot) of end_stop_switched."""
+    x_pos = np.asarray(x_pos, dtype=float)
+    x_pos_dot = np.asarray(x_pos_dot, dtype=float)
+    k, c, L = params["k_stop"], params["c_stop"], stroke(params)
+    active = ((lower & (k * (-x_pos) - c * x_pos_dot > 0.0))
+              | (upper & (k * (x_pos - L) + c * x_pos_dot > 0.0)))
+    return np.where(active, -k, 0.0), np.where(active, -c, 0.0)
+
+
+def applied_force(params, p_d, x_pos, d, d_dot, lower, upper):
+    """F_app = A_pn p_d - F|_(x_pos_dot = 0) + F_stop|_(x_pos_dot = 0)  (s. 7.1): everything on
+    the piston but friction, at zero piston velocity."""
+    zero = np.zeros_like(np.asarray(x_pos, dtype=float))
+    return (params["A_pn"] * p_d - rod_force(params, x_pos, zero, d, d_dot)
+            + end_stop_switched(params, x_pos, zero, lower, upper))
+
+
+def friction_slip(params, v, direction):
+    """F_fr = b v + F_c0 dir in slip+ (dir = +1) / slip- (dir = -1) (eqs. 49-50, sign held by the mode)."""
+    return params["b"] * v + params["F_c0"] * direction

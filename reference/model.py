@@ -5,6 +5,7 @@ from . import legs
 from .dynamics import gravity_vector, generalized_external_force, leg_accelerations
 from .kinematics import (ModelDomainError, _default_guess, _fk, fk, geometry, ik,
                          jacobian, jacobian_q, joint_angles)
+from .hybrid import STUCK, _check_modes
 from .params import N_LEGS, N_STATES, output_names
 
 # column k of the (6, 5) per-leg view of the state vector
@@ -83,47 +84,92 @@ def _fk_guess(params, X, pose_guess):
     return _default_guess(a, bB, X[:, D])
 
 
-def _rhs(params, x, u, F_ext, M_ext, pose_guess):
+def _leg_terms(params, X, u, modes):
+    """Per-leg quantities (s. 6-8): (v, F, F_fr, p_d_dot, x_pos_ddot, stuck).
+
+    ``v`` is the piston velocity the equations use: the state x_pos_dot, except for a stuck
+    piston (frictionModel 2), whose velocity is held at exactly 0 (s. 7.1) -- it then enters the
+    rod force, the pressure rate and der(x_pos) as 0, so that a stuck piston's x_pos and
+    x_pos_dot have exactly zero derivatives whatever rounding left in the state.
+
+    modes None: the pre-hybrid behaviour -- smooth friction, end stops acting while x_pos < 0 or
+    x_pos > stroke.  Otherwise the contact flags of ``modes`` switch the end stops (s. 7.2) and
+    frictionModel selects the friction law (s. 7)."""
+    p_d, x_pos, x_pos_dot, d, d_dot = X.T
+    A, Mp = params["A_pn"], params["M_p"]
+    if modes is None:
+        stuck = np.zeros(N_LEGS, dtype=bool)
+        v = x_pos_dot
+        F = legs.rod_force(params, x_pos, v, d, d_dot)                       # s. 6
+        F_fr = legs.friction(params, v)
+        acc = legs.piston_acceleration(params, p_d, x_pos, v, F)             # s. 6 (eq. 55)
+    else:
+        fm = _check_modes(params, modes)
+        stuck = (modes.mode == STUCK) if fm == 2 else np.zeros(N_LEGS, dtype=bool)
+        v = np.where(stuck, 0.0, x_pos_dot)
+        F = legs.rod_force(params, x_pos, v, d, d_dot)                       # s. 6
+        F_pist = A * p_d - F + legs.end_stop_switched(params, x_pos, v, modes.lower, modes.upper)
+        if fm == 1:
+            F_fr = legs.friction(params, v)                                  # s. 7, smooth
+        else:                                  # s. 7.1: stuck -> friction balances F_app
+            F_fr = np.where(stuck, F_pist, legs.friction_slip(params, v, modes.mode))
+        acc = np.where(stuck, 0.0, (F_pist - F_fr) / Mp)
+    pd_dot = legs.pressure_rate(params, p_d, x_pos, v, u)                    # s. 8 (eqs. 53-54)
+    return v, F, F_fr, pd_dot, acc, stuck
+
+
+def _rhs(params, x, u, F_ext, M_ext, pose_guess, modes=None):
     """(dx[30], pose[6], J_q[6,6] at pose)."""
     X = _legs_view(x)
     _check_domain(params, X)
-    p_d, x_pos, x_pos_dot, d, d_dot = X.T
+    d, d_dot = X[:, D], X[:, D_DOT]
     u = np.broadcast_to(np.asarray(u, dtype=float), (N_LEGS,))
-    F = legs.rod_force(params, x_pos, x_pos_dot, d, d_dot)                   # s. 6
+    v, F, _, pd_dot, acc, _ = _leg_terms(params, X, u, modes)
     q, Jq = _fk(params, d, _fk_guess(params, X, pose_guess), check_singular=False)  # s. 4 (eq. 16)
     d_ddot, js = leg_accelerations(params, q, d_dot, F, F_ext, M_ext, Jq)    # s. 5 (eqs. 44-47);
     # (joint_space checks the conditioning of J_q)
     dX = np.empty_like(X)
-    dX[:, P_D] = legs.pressure_rate(params, p_d, x_pos, x_pos_dot, u)        # s. 8 (eqs. 53-54)
-    dX[:, X_POS] = x_pos_dot
-    dX[:, X_POS_DOT] = legs.piston_acceleration(params, p_d, x_pos, x_pos_dot, F)   # s. 6 (eq. 55)
+    dX[:, P_D] = pd_dot
+    dX[:, X_POS] = v
+    dX[:, X_POS_DOT] = acc
     dX[:, D] = d_dot
     dX[:, D_DOT] = d_ddot
     return dX.reshape(-1), q, js["J_q"]
 
 
-def derivatives_and_pose(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None):
+def derivatives_and_pose(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None,
+                         modes=None):
     """(dx[30], pose[6]); pose is the forward-kinematics pose (for warm starts)."""
-    dx, q, _ = _rhs(params, x, u, F_ext, M_ext, pose_guess)
+    dx, q, _ = _rhs(params, x, u, F_ext, M_ext, pose_guess, modes)
     return dx, q
 
 
-def derivatives(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None):
+def derivatives(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), modes=None,
+                pose_guess=None):
     """State derivatives dx[30] for state x[30], valve voltages u[6] and the external wrench at p
-    (base frame).  ``pose_guess`` (optional) warm-starts forward kinematics.  Raises
-    ModelDomainError (a ValueError) outside the model's domain (docs/model.md s. 11)."""
-    return derivatives_and_pose(params, x, u, F_ext, M_ext, pose_guess)[0]
+    (base frame), in the discrete state ``modes`` (a reference.Modes; see reference.hybrid).
+
+    ``modes=None`` keeps the pre-hybrid model: smooth friction whatever frictionModel says, end
+    stops acting while x_pos < 0 / x_pos > stroke.  ``pose_guess`` (optional) warm-starts forward
+    kinematics.  Raises ModelDomainError (a ValueError) outside the model's domain (s. 11)."""
+    return derivatives_and_pose(params, x, u, F_ext, M_ext, pose_guess, modes)[0]
 
 
-def outputs(params, x, pose_guess=None):
-    """Dict of every modelDescription output (names exactly as in the XML)."""
+def outputs(params, x, modes=None, pose_guess=None):
+    """Dict of every modelDescription output (names and order exactly as in the XML).
+
+    With ``modes``: rod force and friction of the hybrid model, ``leg[i].stuck`` = 1.0 for a
+    stuck piston, else 0.0.  With ``modes=None`` (smooth friction, see ``derivatives``) no
+    piston is ever stuck: ``leg[i].stuck`` = 0.0.  ``leg[i].F_fr`` is the friction force on the
+    piston, positive opposing positive x_pos_dot (M_p x_pos_ddot = ... - F_fr ...); for a stuck
+    piston the static friction that balances the applied force, F_fr = F_app."""
     X = _legs_view(x)
     _check_domain(params, X)
     p_d, x_pos, x_pos_dot, d, d_dot = X.T
+    _, F, F_fr, _, _, stuck = _leg_terms(params, X, np.zeros(N_LEGS), modes)
     q = fk(params, d, _fk_guess(params, X, pose_guess))
     J = jacobian(params, q)
     twist = np.linalg.solve(J, d_dot)                       # t = J^-1 d_dot (s. 4)
-    F = legs.rod_force(params, x_pos, x_pos_dot, d, d_dot)
     pp, pn = legs.chamber_pressures(params, p_d)
     thA, thB = joint_angles(params, q)
     out = {}
@@ -140,20 +186,33 @@ def outputs(params, x, pose_guess=None):
         out[pre + "p_n"] = float(pn[i])
         out[pre + "theta_A"] = float(thA[i])
         out[pre + "theta_B"] = float(thB[i])
+        out[pre + "stuck"] = 1.0 if stuck[i] else 0.0
+        out[pre + "F_fr"] = float(F_fr[i])
     names = output_names()
-    if set(names) != set(out):
-        raise RuntimeError(f"output set mismatch with modelDescription: "
-                           f"missing {set(names) - set(out)}, extra {set(out) - set(names)}")
-    return {n: out[n] for n in names}
+    missing = set(names) - set(out)
+    if missing:
+        raise RuntimeError(f"modelDescription outputs the reference does not compute: {sorted(missing)}")
+    # outputs the reference computes beyond the XML (an older XML without stuck / F_fr) follow
+    res = {n: out[n] for n in names}
+    res.update({n: v for n, v in out.items() if n not in res})
+    return res
 
 
-def ode_jacobian(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None):
+def ode_jacobian(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None,
+                 modes=None):
     """Approximate Jacobian d(dx)/dx for the implicit integrator's Newton iteration.
 
     Exact for the leg/pneumatic rows; for the d_ddot rows it keeps the stiff rod coupling
     M*^-1 (k_rod, c_rod) and neglects the (non-stiff) dependence of M*, C*, G*, Q_ext* on d and
     d_dot.  It only affects Newton convergence, not the converged solution or its error control
-    (tests/test_reference_selfcheck.py compares it with a finite-difference Jacobian)."""
+    (tests/test_reference_selfcheck.py compares it with a finite-difference Jacobian).
+
+    With ``modes``: for a stuck piston the rows of x_pos and x_pos_dot are exactly zero (their
+    derivatives are identically 0) and so are their *columns* -- for x_pos_dot exactly, for
+    x_pos by choice (the pressure rate and the rod force do depend on x_pos, but a stuck x_pos
+    does not move, so Newton loses nothing).  With zero row and column, the LU of the Newton
+    matrix cannot mix rounding into those components and the stuck states stay bit-identical
+    over a step."""
     from .dynamics import joint_space
     X = _legs_view(x)
     p_d, x_pos, x_pos_dot, d, d_dot = X.T
@@ -162,23 +221,34 @@ def ode_jacobian(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pos
     js = joint_space(params, q, d_dot, F_ext, M_ext, Jq)
     Minv = np.linalg.inv(js["M_star"])
     k, c, A, Mp = params["k_rod"], params["c_rod"], params["A_pn"], params["M_p"]
-    dfr = legs.friction_slope(params, x_pos_dot)
-    dsx, dsv = legs.end_stop_slopes(params, x_pos, x_pos_dot)
-    a_pd, a_x, a_xd = legs.pressure_rate_slopes(params, p_d, x_pos, x_pos_dot, u)
+    if modes is None:
+        stuck = np.zeros(N_LEGS, dtype=bool)
+        v = x_pos_dot
+        dfr = legs.friction_slope(params, v)
+        dsx, dsv = legs.end_stop_slopes(params, x_pos, v)
+    else:
+        fm = _check_modes(params, modes)
+        stuck = (modes.mode == STUCK) if fm == 2 else np.zeros(N_LEGS, dtype=bool)
+        v = np.where(stuck, 0.0, x_pos_dot)
+        dfr = legs.friction_slope(params, v) if fm == 1 else np.full(N_LEGS, params["b"])
+        dsx, dsv = legs.end_stop_switched_slopes(params, x_pos, v, modes.lower, modes.upper)
+    a_pd, a_x, a_xd = legs.pressure_rate_slopes(params, p_d, x_pos, v, u)
+    mv = np.where(stuck, 0.0, 1.0)               # d v / d x_pos_dot
+    mx = mv                                      # x_pos column kept only for moving pistons
     Jac = np.zeros((N_LEGS, 5, N_LEGS, 5))          # Jac[i, k, j, l] = d dx[5i+k] / d x[5j+l]
     I = np.arange(N_LEGS)
     Jac[I, P_D, I, P_D] = a_pd
-    Jac[I, P_D, I, X_POS] = a_x
-    Jac[I, P_D, I, X_POS_DOT] = a_xd
-    Jac[I, X_POS, I, X_POS_DOT] = 1.0
-    Jac[I, X_POS_DOT, I, P_D] = A / Mp
-    Jac[I, X_POS_DOT, I, X_POS] = (-k + dsx) / Mp
-    Jac[I, X_POS_DOT, I, X_POS_DOT] = (-dfr - c + dsv) / Mp
-    Jac[I, X_POS_DOT, I, D] = k / Mp
-    Jac[I, X_POS_DOT, I, D_DOT] = c / Mp
+    Jac[I, P_D, I, X_POS] = a_x * mx
+    Jac[I, P_D, I, X_POS_DOT] = a_xd * mv
+    Jac[I, X_POS, I, X_POS_DOT] = mv
+    Jac[I, X_POS_DOT, I, P_D] = A / Mp * mv
+    Jac[I, X_POS_DOT, I, X_POS] = (-k + dsx) / Mp * mv
+    Jac[I, X_POS_DOT, I, X_POS_DOT] = (-dfr - c + dsv) / Mp * mv
+    Jac[I, X_POS_DOT, I, D] = k / Mp * mv
+    Jac[I, X_POS_DOT, I, D_DOT] = c / Mp * mv
     Jac[I, D, I, D_DOT] = 1.0
-    Jac[:, D_DOT, :, X_POS] = Minv * k
-    Jac[:, D_DOT, :, X_POS_DOT] = Minv * c
+    Jac[:, D_DOT, :, X_POS] = Minv * k * mx
+    Jac[:, D_DOT, :, X_POS_DOT] = Minv * c * mv
     Jac[:, D_DOT, :, D] = -Minv * k
     Jac[:, D_DOT, :, D_DOT] = -Minv * c
     Jac = Jac.reshape(N_STATES, N_STATES)

@@ -8,6 +8,8 @@ import os
 import re
 import xml.etree.ElementTree as ET
 
+import numpy as np
+
 DEFAULT_MD_PATH = os.path.join(
     os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
     "modelDescription", "modelDescription.xml")
@@ -27,15 +29,14 @@ def _read_variables(path):
     root = ET.parse(path).getroot()
     out = []
     for sv in root.iter("ScalarVariable"):
-        real = sv.find("Real")
         rec = dict(sv.attrib)
-        if real is not None:
-            for key in ("start", "nominal", "unit", "derivative"):
-                if key in real.attrib:
-                    rec[key] = real.attrib[key]
-            rec["type"] = "Real"
-        else:
-            rec["type"] = next(iter(sv)).tag if len(sv) else None
+        typ = next(iter(sv), None)
+        rec["type"] = typ.tag if typ is not None else None
+        if typ is not None:
+            # Real: start/nominal/unit/derivative; Integer: start/min/max; Boolean: start
+            for key in ("start", "nominal", "unit", "derivative", "min", "max"):
+                if key in typ.attrib:
+                    rec[key] = typ.attrib[key]
         out.append(rec)
     return tuple(out)
 
@@ -50,26 +51,59 @@ def _alias(name):
     return re.sub(r"[^0-9A-Za-z_]+", "_", name).strip("_")
 
 
+# Integer parameters of docs/model.md that the reference needs even if an (older)
+# modelDescription.xml does not declare them: name -> (default, allowed values).
+_INTEGER_DEFAULTS = {"frictionModel": (2, (1, 2))}     # model.md s. 7: 1 = smooth, 2 = stick-slip
+
+
+def _as_int(name, val):
+    if isinstance(val, (bool, np.bool_)) or float(val) != int(val):
+        raise ValueError(f"parameter {name!r} is an Integer: got {val!r}")
+    return int(val)
+
+
 def load_params(md_path=None, **overrides):
     """Parameter dict keyed by the modelDescription variable names (e.g. 'r_A', 'c_B[1]',
-    'pose0.z'), values = the XML ``start`` defaults as floats, then ``overrides`` applied.
+    'pose0.z'), values = the XML ``start`` defaults (Real -> float, Integer -> int), then
+    ``overrides`` applied.
 
     Overrides use the exact XML names (``load_params(**{'pose0.z': 0.65})``); as a convenience the
     identifier alias with non-word characters replaced by '_' is accepted too
-    (``load_params(pose0_z=0.65, c_B_3=0.02)``).  Unknown names raise KeyError.
+    (``load_params(pose0_z=0.65, c_B_3=0.02)``).  Unknown names raise KeyError.  Integer
+    parameters (``frictionModel``) must get integral values inside the XML's min/max.
+    ``frictionModel`` defaults to 2 (stick-slip, docs/model.md s. 7) if the XML lacks it.
     """
     params = {}
+    limits = {}
     for v in _read_variables(_md_path(md_path)):
-        if v.get("causality") == "parameter":
-            if v.get("type") != "Real":
-                raise ValueError(f"parameter {v['name']!r}: non-Real parameters are not supported")
-            params[v["name"]] = float(v["start"])
+        if v.get("causality") != "parameter":
+            continue
+        name, typ = v["name"], v.get("type")
+        if typ == "Real":
+            params[name] = float(v["start"])
+        elif typ == "Integer":
+            params[name] = _as_int(name, v["start"])
+            limits[name] = (int(v["min"]) if "min" in v else None,
+                            int(v["max"]) if "max" in v else None)
+        else:
+            raise ValueError(f"parameter {name!r}: {typ} parameters are not supported")
+    for name, (default, allowed) in _INTEGER_DEFAULTS.items():
+        if name not in params:
+            params[name] = default
+            limits[name] = (min(allowed), max(allowed))
     aliases = {_alias(k): k for k in params}
     for key, val in overrides.items():
         name = key if key in params else aliases.get(key)
         if name is None:
             raise KeyError(f"unknown parameter {key!r}; known: {sorted(params)}")
-        params[name] = float(val)
+        if isinstance(params[name], int):
+            val = _as_int(name, val)
+            lo, hi = limits.get(name, (None, None))
+            if (lo is not None and val < lo) or (hi is not None and val > hi):
+                raise ValueError(f"parameter {name!r} = {val} outside [{lo}, {hi}]")
+            params[name] = val
+        else:
+            params[name] = float(val)
     return params
 
 

@@ -1,23 +1,78 @@
-"""Time integration of the reference model with scipy.integrate.solve_ivp."""
-import numpy as np
-from scipy.integrate import solve_ivp
+"""Time integration of the hybrid reference model (docs/model.md ss. 6-7, 9).
 
+Within each input interval [t_k, t_k+1) the continuous states are integrated with one of
+scipy's implicit ODE solvers (Radau by default, BDF) -- the very solver objects that
+``scipy.integrate.solve_ivp`` drives -- while the discrete state (``reference.Modes``: stick-slip
+modes and end-stop contact flags) is held.  The 18 event indicators of s. 7.3 are monitored as
+terminal events with direction -1 (each is positive while its mode holds); at a crossing the
+event is located on the step's dense output, the event iteration of s. 7.4 (``handle_event``) is
+applied and the integration restarts from the event point with the new modes.
+
+Why our own loop over the solver object rather than ``solve_ivp(events=...)``: solve_ivp returns
+the brentq root, which may lie a few ulps on *either* side of the sign change, and gives no
+reliable access to the interpolant of the step in which the root lies (it drops it when the root
+coincides with the previous step's end).  The loop below is solve_ivp's stepping and event
+detection (same solver, same brentq with xtol = rtol = 4 eps), plus:
+
+* **Event point past the root.**  After brentq, the event time is moved right (4 eps |t|,
+  doubling, at most to the step end, where the indicator is known to be negative) to the first
+  point where the crossing indicator is *strictly negative*.  There the transition rule of s. 7.4
+  is guaranteed to fire (each rule is the exact complement of its indicator being >= 0), so
+  every located event changes the discrete state or x_pos_dot: no "event that does nothing",
+  hence no loop at a fixed time.
+* **Restart scheme: exact zeros count as "mode holds".**  The monitored function is
+  ``G = g if g != 0 else +1``; a crossing is ``G_old > 0`` and ``G_new < 0``.  After
+  ``handle_event`` every indicator is >= 0 by construction (e.g. stuck: |F_app| < F_s0 > 0; a
+  fresh slip has dir x_pos_dot = 0 exactly; a contact flag set at x_pos = 0 exactly has
+  indicator 0), so at the restart point G > 0 and the root that was just handled can never be
+  re-detected.  A fresh slip's indicator dir x_pos_dot starts at 0 and grows (the acceleration
+  (|F_app| - F_c0)/M_p > 0 points in dir), so it is monitored from the first step on -- unlike a
+  "dead time" after a restart, nothing is switched off, and unlike arming an indicator only once
+  it has been seen positive, an indicator that stays exactly 0 (a piston stuck at exactly
+  x_pos = 0) and later goes negative is still caught.
+* No indicator is ever evaluated between an event and its handling with the old modes.
+
+Stuck pistons: der(x_pos) = der(x_pos_dot) = 0 exactly and the Newton matrix has zero rows and
+columns for them (model.ode_jacobian), so their states stay bit-identical while stuck.
+"""
+import numpy as np
+from scipy.integrate import DOP853, LSODA, RK23, RK45
+from scipy.optimize import brentq
+
+from . import hybrid
+from .hybrid import _handle_event, event_indicators, initial_modes
 from .model import _rhs, initial_state, ode_jacobian, outputs
 from .params import N_STATES, output_names, state_nominals
+from .solvers import BDFFloor, RadauFloor
 
 POSE_KEYS = ("pose.x", "pose.y", "pose.z", "pose.alpha", "pose.beta", "pose.gamma")
+_SOLVERS = {"Radau": RadauFloor, "BDF": BDFFloor, "LSODA": LSODA, "RK45": RK45, "RK23": RK23, "DOP853": DOP853}
+EPS = np.finfo(float).eps
+MAX_EVENTS_PER_INTERVAL = 5000         # a guard against an event storm (Zeno), not a model limit
 
 
-def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=None, jac="approx"):
-    """Simulate on ``t_grid``; ``inputs`` has shape (len(t_grid), 12): u1..u6, F_ext1..3, M_ext1..3.
-    Row k is held constant on [t_k, t_{k+1}) (as fmpy's Model Exchange simulate holds inputs);
-    each interval is a separate solve_ivp call that ends exactly on t_{k+1}.
+def _G(g):
+    """Monitored indicator values: exact zeros count as 'the mode still holds' (see above)."""
+    return np.where(g == 0.0, 1.0, g)
+
+
+def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=None, jac="approx",
+             modes0=None):
+    """Simulate the hybrid model on ``t_grid``; ``inputs`` has shape (len(t_grid), 12):
+    u1..u6, F_ext1..3, M_ext1..3.  Row k is held constant on [t_k, t_{k+1}) (as fmpy's Model
+    Exchange simulate holds inputs).
 
     atol defaults to rtol * nominal of each state (modelDescription: p_d 1e5 Pa, x_pos 0.1 m,
     x_pos_dot 0.1 m/s, d 0.7 m, d_dot 0.1 m/s).  x0 defaults to initial_state with the first
-    row's F_ext/M_ext.  ``jac``: 'approx' (default) gives the implicit method the approximate
-    analytic Jacobian of model.ode_jacobian, 'fd' lets solve_ivp difference the derivatives
-    (slower; same solution to within the tolerances).  Returns {'t': t_grid, 'x': (N, 30), <every output name>: (N,)}."""
+    row's F_ext/M_ext, ``modes0`` to initial_modes(params, x0).  ``jac``: 'approx' (default)
+    gives the implicit method the approximate analytic Jacobian of model.ode_jacobian, 'fd'
+    lets the solver difference the derivatives.  frictionModel (params) selects smooth (1) or
+    stick-slip (2) friction; end-stop contacts are events in both.
+
+    Returns {'t': t_grid, 'x': (N, 30), <every output name>: (N,) (including 'leg[i].stuck',
+    0/1), 'events': [(t, leg (1-based), kind), ...] in time order, 'n_events': len(events)},
+    kind in hybrid.EVENT_KINDS.  The state and outputs at t_k are those after any event at t_k
+    that the interval starting there handles first."""
     t_grid = np.asarray(t_grid, dtype=float)
     n = len(t_grid)
     if inputs is None:
@@ -29,6 +84,11 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
         raise ValueError(f"inputs must have shape ({n}, 12), got {inputs.shape}")
     if np.any(np.diff(t_grid) <= 0):
         raise ValueError("t_grid must be strictly increasing")
+    if method not in _SOLVERS:
+        raise ValueError(f"method must be one of {sorted(_SOLVERS)}")
+    if jac not in ("approx", "fd"):
+        raise ValueError("jac must be 'approx' or 'fd'")
+    Solver = _SOLVERS[method]
     if atol is None:
         atol = rtol * np.asarray(state_nominals())
     if x0 is None:
@@ -36,10 +96,13 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     x = np.array(x0, dtype=float)
     if x.shape != (N_STATES,):
         raise ValueError(f"x0 must have shape ({N_STATES},)")
+    modes = initial_modes(params, x) if modes0 is None else modes0.copy()
+    hybrid._check_modes(params, modes)
 
     names = output_names()
     X = np.empty((n, N_STATES))
-    Y = {name: np.empty(n) for name in names}
+    Y = None
+    events = []
     # warm start of forward kinematics: the last few (d, pose, J_q); for new leg lengths d the
     # guess is the first-order extrapolation pose + J_q^-1 (d - d_k) from the nearest cached d_k
     # (Radau revisits each stage point once per Newton iteration).  fk() accepts a guess only if
@@ -67,42 +130,129 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
         cache_q[k], cache_J[k] = q, Jq
         slot[0] = (k + 1) % nc
 
-    def record(k, xk):
+    def record(k, xk, mk):
+        nonlocal Y
         X[k] = xk
-        out = outputs(params, xk, pose_guess=guess(xk))
+        out = outputs(params, xk, mk, pose_guess=guess(xk))
+        if Y is None:
+            Y = {name: np.empty(n) for name in out}
         q = np.array([out[kk] for kk in POSE_KEYS])
         remember(xk, q, None)
-        for name in names:
-            Y[name][k] = out[name]
+        for name, val in out.items():
+            Y[name][k] = val
 
-    record(0, x)
+    def apply_event(t, xx, mm):
+        """handle_event at (t, xx) with modes mm; log the transitions."""
+        x_new, m_new, _, tr = _handle_event(params, xx, mm)
+        events.extend((float(t), leg, kind) for leg, kind in tr)
+        return x_new, m_new, len(tr) > 0 or not np.array_equal(x_new, xx)
+
+    # s. 7.4 at t = 0: after initial_modes this is a no-op (nothing is logged)
+    x, modes, _ = apply_event(t_grid[0], x, modes)
+    record(0, x, modes)
     for k in range(n - 1):
         u = inputs[k, :6].copy()
         Fe = inputs[k, 6:9].copy()
         Me = inputs[k, 9:12].copy()
+        t, t_end = float(t_grid[k]), float(t_grid[k + 1])
+        # indicators at the start of the interval: inputs do not enter them, so after the
+        # previous interval they normally all hold; a negative one is handled here
+        if np.any(event_indicators(params, x, modes=modes) < 0.0):
+            x, modes, _ = apply_event(t, x, modes)
+        n_ev = 0
+        if k == 0:
+            h_next = rate_next = None
+        while t < t_end:
+            m_seg = modes.copy()
 
-        def f(t, xx):
-            dx, q, Jq = _rhs(params, xx, u, Fe, Me, guess(xx))
-            remember(xx, q, Jq)
-            return dx
+            def f(tt, xx, m_seg=m_seg):
+                dx, q, Jq = _rhs(params, xx, u, Fe, Me, guess(xx), m_seg)
+                remember(xx, q, Jq)
+                return dx
 
-        def fjac(t, xx):
-            Jac, q, Jq = ode_jacobian(params, xx, u, Fe, Me, pose_guess=guess(xx))
-            remember(xx, q, Jq)
-            return Jac
+            def fjac(tt, xx, m_seg=m_seg):
+                Jac, q, Jq = ode_jacobian(params, xx, u, Fe, Me, pose_guess=guess(xx), modes=m_seg)
+                remember(xx, q, Jq)
+                return Jac
 
-        kw = {}
-        if jac == "approx" and method in ("Radau", "BDF", "LSODA"):
-            kw["jac"] = fjac
-        elif jac not in ("approx", "fd"):
-            raise ValueError("jac must be 'approx' or 'fd'")
-        sol = solve_ivp(f, (t_grid[k], t_grid[k + 1]), x, method=method, rtol=rtol, atol=atol,
-                        t_eval=None, dense_output=False, **kw)
-        if sol.status != 0:
-            raise RuntimeError(f"solve_ivp failed on [{t_grid[k]}, {t_grid[k + 1]}]: {sol.message}")
-        x = sol.y[:, -1].copy()
-        record(k + 1, x)
+            kw = {"jac": fjac} if (jac == "approx" and method in ("Radau", "BDF", "LSODA")) else {}
+            if h_next is not None:
+                kw["first_step"] = min(h_next, t_end - t)
+                if method in ("Radau", "BDF"):
+                    kw["newton_rate"] = rate_next
+            solver = Solver(f, t, x, t_end, rtol=rtol, atol=atol, **kw)
+            hit = _integrate_segment(params, solver, m_seg)
+            if hit is None:                                      # reached t_end
+                x, t = solver.y.copy(), t_end
+                # the next interval starts with the step size the solver would take next: an
+                # input step is only a jump of p_d_dot (p_d stays continuous), and the error
+                # control rejects the step if it is too long.  After an event the solver picks
+                # its first step afresh (select_initial_step): the modes have just changed.
+                h_next = getattr(solver, "h_abs", None)
+                rate_next = getattr(solver, "newton_memory", {}).get("rate")
+                break
+            h_next = None
+            t_ev, x_ev = hit
+            x, modes, changed = apply_event(t_ev, x_ev, m_seg)
+            if not changed:      # cannot happen: the event point is past the root (see above)
+                raise RuntimeError(f"event at t = {t_ev!r} changed nothing (modes {m_seg})")
+            t = t_ev
+            n_ev += 1
+            if n_ev > MAX_EVENTS_PER_INTERVAL:
+                raise RuntimeError(f"more than {MAX_EVENTS_PER_INTERVAL} events in "
+                                   f"[{t_grid[k]}, {t_end}] (event storm); last: {events[-5:]}")
+        record(k + 1, x, modes)
 
     res = {"t": t_grid.copy(), "x": X}
-    res.update(Y)
+    res.update({name: Y[name] for name in names})
+    res.update({name: v for name, v in Y.items() if name not in res})
+    res["events"] = events
+    res["n_events"] = len(events)
     return res
+
+
+def _integrate_segment(params, solver, modes):
+    """Step ``solver`` to its t_bound with the discrete state ``modes`` held.  Returns None at
+    t_bound, or (t_event, x_event) at the first crossing of an event indicator, with x_event on
+    the far side of the root (the crossing indicator strictly negative)."""
+    G_old = _G(event_indicators(params, solver.y, modes=modes))
+    if np.any(G_old < 0.0):
+        raise RuntimeError("segment starts with a violated event indicator")     # see module doc
+    while solver.status == "running":
+        msg = solver.step()
+        if solver.status == "failed":
+            raise RuntimeError(f"{type(solver).__name__} failed at t = {solver.t}: {msg}")
+        t_old, t_new, y_new = solver.t_old, solver.t, solver.y
+        G_new = _G(event_indicators(params, y_new, modes=modes))
+        crossed = np.nonzero(G_new < 0.0)[0]                 # G_old > 0 always holds here
+        if crossed.size == 0:
+            G_old = G_new
+            continue
+        dense = solver.dense_output()
+
+        def G_of(j, tt):
+            # at the step ends use the solver's own states (the interpolant reproduces them only
+            # to rounding), so that the bracket [t_old, t_new] is a sign change of G_j
+            if tt == t_old:
+                return G_old[j]
+            if tt == t_new:
+                return G_new[j]
+            return _G(event_indicators(params, dense(tt), modes=modes))[j]
+
+        roots = [brentq(lambda tt, j=j: G_of(j, tt), t_old, t_new, xtol=4 * EPS, rtol=4 * EPS)
+                 for j in crossed]
+        i = int(np.argmin(roots))
+        j, tr = int(crossed[i]), float(roots[i])
+        # move to the first point past the root where indicator j is strictly negative
+        delta = 4 * EPS * max(1.0, abs(tr))
+        tb = tr
+        while True:
+            if tb >= t_new:
+                return t_new, y_new.copy()
+            if tb > t_old:
+                xb = dense(tb)
+                if _G(event_indicators(params, xb, modes=modes))[j] < 0.0:
+                    return tb, xb
+            tb = min(tr + delta, t_new)
+            delta *= 2.0
+    return None

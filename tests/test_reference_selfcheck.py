@@ -51,7 +51,9 @@ def random_pose(rng):
 # ----------------------------------------------------------------------------- parameters
 def test_params_are_the_xml_defaults():
     root = ET.parse(MD).getroot()
-    xml = {sv.get("name"): float(sv.find("Real").get("start"))
+    # Real parameters parse with float(), Integer ones (frictionModel) with int()
+    conv = {"Real": float, "Integer": int}
+    xml = {sv.get("name"): conv[next(iter(sv)).tag](next(iter(sv)).get("start"))
            for sv in root.iter("ScalarVariable") if sv.get("causality") == "parameter"}
     p = ref.load_params()
     assert p == xml                                    # exact: same strings parsed by float()
@@ -555,7 +557,7 @@ def test_simulate_valve_step_and_tolerance_convergence(P0):
     inputs[:, 0] = 2.0
     r1 = ref.simulate(P0, t, inputs, rtol=1e-8)
     r2 = ref.simulate(P0, t, inputs, rtol=1e-10)
-    assert set(r1) == {"t", "x"} | set(ref.output_names())
+    assert set(r1) == {"t", "x", "events", "n_events"} | set(ref.output_names())
     assert r1["x"].shape == (4, 30) and np.all(r1["t"] == t)
     assert r1["leg[1].p_p"][-1] > r1["leg[1].p_p"][0] + 1e3
     assert r1["leg[1].d"][-1] > r1["leg[1].d"][0] + 1e-5
