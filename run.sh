@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # StewartPneumatic quick start.
-#   ./run.sh demo   set up (Python venv, system packages if missing), build dist/StewartPneumatic.fmu
+#   ./run.sh demo   set up (Python venv; system packages gcc, cmake, SUNDIALS, valgrind if missing),
+#                   build dist/StewartPneumatic.fmu
 #                   and run the default scenario: results/default_scenario.csv and .png
 #   ./run.sh test   set up, build, and run the whole test suite
 set -euo pipefail
@@ -13,6 +14,7 @@ setup_system() {
   [ -x /usr/bin/cmake ] || command -v cmake >/dev/null || missing+=(cmake)
   command -v valgrind >/dev/null || missing+=(valgrind)
   command -v nm >/dev/null || missing+=(binutils)
+  [ -f /usr/include/cvode/cvode.h ] && [ -f /usr/lib/x86_64-linux-gnu/libsundials_cvode.a ] || missing+=(libsundials-dev)
   if [ ${#missing[@]} -gt 0 ]; then
     if [ "$(id -u)" = 0 ]; then
       apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"
