@@ -1,27 +1,24 @@
 #!/usr/bin/env python3
-"""Wall time of the default scenario: the FMU (fmpy, CVODE) vs the Python reference (Radau).
+"""Wall time of the default scenario: the FMU (Co-Simulation and Model Exchange) vs the Python
+reference (Radau).
 
     .venv/bin/python bench/bench_scenario.py [--duration 5] [--rtol 1e-6] [--no-reference]
 
-The reference model cannot easily run the closed loop, so both run the same OPEN-loop replay:
+The reference model cannot easily run the closed loop, so all run the same OPEN-loop replay:
 
-1. the closed loop of examples/default_scenario.py runs once (FMU, our own CVODE loop) and its
-   valve voltages u_k (one per 1 ms sample, held on [t_k, t_k+1)) are kept;
-2. (a) fmpy.simulate_fmu replays them: ``input=`` structured array with a double time point at
-   every sample instant (so fmpy treats each one as an input event, holds the value in between
-   and re-initialises CVODE there), ``output_interval=1e-3``, ``relative_tolerance=rtol``;
-   (b) reference.simulate replays them on the same grid (rows held piecewise constant, one
-   solve_ivp Radau call per interval, atol = rtol * nominal as fmpy's CVODE uses).
+1. the closed loop of examples/default_scenario.py runs once (FMU as a Co-Simulation slave, 1 ms
+   fmi2DoStep) and its valve voltages u_k (one per 1 ms sample, held on [t_k, t_k+1)) are kept;
+2. (a) fmpy.simulate_fmu replays them through Co-Simulation (the FMU's embedded CVODE, tolerance
+   rtol passed by fmi2SetupExperiment), output_interval = 1e-3;
+   (b) stewartpneumatic.simulate_held replays them through Model Exchange with fmpy's CVODE
+   (inputs held exactly, CVODE restarted at each sample and state event);
+   (c) reference.simulate replays them on the same grid (rows held piecewise constant, the
+   hybrid stick-slip model with its own event loop over scipy's Radau, atol = rtol * nominal).
 
-Reported: wall time of each replay (the fmpy one includes unzipping and instantiation: what a
-user's simulate_fmu call costs), the real-time factor, and the max |pose.z| difference between
-the replays (and between the fmpy replay and the closed loop it replays, a self-check: same FMU,
-same held inputs, so it should be at the integration tolerance).  The third row, the same replay
-through the scenario's own CVODE loop, separates fmpy's per-event Python overhead (its input
-event search is linear in the number of events) from the model and integrator cost.
-
-The reference's wall time grows with the duration (~5-10 s per simulated second on a laptop
-core); use --duration 1 for a quick run.
+Reported: wall time of each replay (including unzipping and instantiation: what a user's call
+costs), the real-time factor, and the max |pose.z|, |pose.gamma| differences from the first
+replay (and between that replay and the closed loop it replays, a self-check: same FMU, same
+interface, same held inputs, so it should be 0).
 """
 import argparse
 import sys
@@ -52,7 +49,8 @@ def replay_fmpy(fmu_path, t, inputs, rtol):
     from fmpy import simulate_fmu
     sig = held_input_signal(t, inputs)
     t0 = time.perf_counter()
-    r = simulate_fmu(str(fmu_path), stop_time=float(t[-1]), output_interval=float(t[1] - t[0]),
+    r = simulate_fmu(str(fmu_path), fmi_type="CoSimulation", stop_time=float(t[-1]),
+                     output_interval=float(t[1] - t[0]),
                      relative_tolerance=rtol, input=sig, output=["pose.z", "pose.gamma"],
                      record_events=False)
     wall = time.perf_counter() - t0
@@ -98,9 +96,9 @@ def main(argv=None):
 
     rows = []
     fm = replay_fmpy(fmu_path, t, inputs, a.rtol)
-    rows.append(("FMU, fmpy.simulate_fmu (CVODE)", fm))
+    rows.append(("FMU, simulate_fmu, CS (embedded CVODE)", fm))
     own = replay_own_loop(fmu_path, t, inputs, a.rtol)
-    rows.append(("FMU, own CVODE loop (as the demo)", own))
+    rows.append(("FMU, ME, fmpy's CVODE (simulate_held)", own))
     ref_error = None
     if not a.no_reference:
         try:

@@ -303,8 +303,14 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     BEGIN("fmi2SetupExperiment", MODE_INSTANTIATED)
-    (void)toleranceDefined;
-    (void)tolerance;
+    /* Co-Simulation: the master's tolerance becomes the embedded solver's (cs.rtol and cs.atol
+     * set afterwards still override it) */
+    if (toleranceDefined && S->type == fmi2CoSimulation) {
+        if (!(tolerance > 0 && tolerance < 1))
+            return fail(S, fmi2Error, "fmi2SetupExperiment", "tolerance %g must lie in (0, 1)", tolerance);
+        S->st.solver.rtol = tolerance;
+        S->st.solver.atol = tolerance;
+    }
     if (!isfinite(startTime))
         return fail(S, fmi2Error, "fmi2SetupExperiment", "startTime is not finite");
     if (stopTimeDefined && !(stopTime >= startTime))
