@@ -129,18 +129,22 @@ static void test_fk(const SP_Params *P) {
         sp_ik(&G, q, &K);
         double d[6];
         memcpy(d, K.d, sizeof d);
-        SP_Status st = sp_fk(&G, d, P->pose0, got, &K, &it, &msg);
+        SP_Status st = sp_fk(&G, d, P->pose0, got, &K, &it, 0, &msg);
         CHECK(st == SP_OK, "trial %d: FK failed: %s", trial, msg.text);
         /* Converged to 1e-12 m on the legs; cond(J) ~ 6 maps that to well below 1e-10 on the
          * pose (m and rad). */
         for (int k = 0; k < 6; k++)
             CHECK(fabs(got[k] - q[k]) < 1e-10, "trial %d coordinate %d: %.15g vs %.15g", trial, k, got[k], q[k]);
         for (int i = 0; i < 6; i++) CHECK(fabs(K.d[i] - d[i]) <= SP_FK_TOL, "leg residual %g", K.d[i] - d[i]);
+        /* tight: polished to rounding (a few ulps of a 0.7 m length, 1e-15 m) */
+        st = sp_fk(&G, d, P->pose0, got, &K, &it, 1, &msg);
+        CHECK(st == SP_OK, "trial %d: tight FK failed: %s", trial, msg.text);
+        for (int i = 0; i < 6; i++) CHECK(fabs(K.d[i] - d[i]) <= 1e-15, "tight leg residual %g", K.d[i] - d[i]);
     }
     /* Unreachable leg lengths: an error with a message, never a pose. */
     double bad[6] = {0.3, 1.4, 0.3, 1.4, 0.3, 1.4}, pose[6];
     msg.text[0] = 0;
-    SP_Status st = sp_fk(&G, bad, P->pose0, pose, &K, NULL, &msg);
+    SP_Status st = sp_fk(&G, bad, P->pose0, pose, &K, NULL, 0, &msg);
     CHECK(st == SP_FK_FAIL || st == SP_SINGULAR, "unreachable lengths accepted (status %d)", st);
     CHECK(strstr(msg.text, "forward kinematics") != NULL, "message: %s", msg.text);
 }
@@ -169,7 +173,7 @@ static void test_friction_and_stops(const SP_Params *P) {
 
 static void test_equilibrium(SP_Params P, SP_Inputs in, const char *label) {
     SP_Geometry G;
-    SP_FKCache cache = {{0}, 0};
+    SP_FKCache cache = {{0}, 0, 0};
     SP_Msg msg;
     SP_Eval ev;
     double x[SP_NSTATES];
@@ -190,7 +194,7 @@ static void test_equilibrium(SP_Params P, SP_Inputs in, const char *label) {
 static void test_pneumatics_eq61(SP_Params P, SP_Inputs in) {
     /* p_d_dot = (a - b) x_pos_dot + (c - d) V at the chamber state (eq. 61), with saturation. */
     SP_Geometry G;
-    SP_FKCache cache = {{0}, 0};
+    SP_FKCache cache = {{0}, 0, 0};
     SP_Msg msg;
     SP_Eval ev;
     double x[SP_NSTATES];
@@ -231,7 +235,7 @@ static void test_params(SP_Params P) {
 
 static void test_domain(SP_Params P, SP_Inputs in) {
     SP_Geometry G;
-    SP_FKCache cache = {{0}, 0};
+    SP_FKCache cache = {{0}, 0, 0};
     SP_Msg msg;
     SP_Eval ev;
     double x[SP_NSTATES];
@@ -252,7 +256,7 @@ static void test_domain(SP_Params P, SP_Inputs in) {
 
 static void test_stick_slip(SP_Params P, SP_Inputs in) {
     SP_Geometry G;
-    SP_FKCache cache = {{0}, 0};
+    SP_FKCache cache = {{0}, 0, 0};
     SP_Msg msg;
     SP_Eval ev;
     SP_Modes M;
