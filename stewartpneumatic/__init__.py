@@ -1,4 +1,7 @@
-"""StewartPneumatic: Python helpers around dist/StewartPneumatic.fmu (driving it from fmpy)."""
+"""StewartPneumatic: Python helpers around dist/StewartPneumatic.fmu (driving it from fmpy) and
+linear state-space models of it (stewartpneumatic.linear, docs/state_space.md)."""
 from .plant import FMU_PATH, INPUT_NAMES, CSPlant, Plant, simulate_held
+from .linear import LinearModel, linearize, linearize_plant
 
-__all__ = ["FMU_PATH", "INPUT_NAMES", "CSPlant", "Plant", "simulate_held"]
+__all__ = ["FMU_PATH", "INPUT_NAMES", "CSPlant", "Plant", "simulate_held",
+           "LinearModel", "linearize", "linearize_plant"]

@@ -29,8 +29,9 @@ Friction (the operating point is at rest, where friction is not differentiable):
   is constant and has zero derivative, so friction is exactly the viscous b v.  This is the
   model a controller designer wants for a platform that moves.
 * ``friction='stuck'``: frictionModel = 2 (exact stick-slip), default parameters: at rest every
-  piston is stuck, its x_pos and x_pos_dot have zero derivatives (rows and columns of zeros): the
-  linearisation of the stuck mode, valid only until the pressure force breaks the piston away.
+  piston is stuck, its x_pos and x_pos_dot have zero derivatives (zero rows; the x_pos_dot
+  columns are zero too, x_pos still loads the platform through the rod): the linearisation of
+  the stuck mode, valid only until the pressure force breaks the piston away.
 * ``friction='smooth'``: frictionModel = 1 with the default F_c0, F_s0: the tanh-regularised law,
   whose slope at v = 0 is b + F_s0 / v_eps = 3e4 N s/m, a very stiff damper.
 * ``friction=None``: the FMU's parameters as given in ``params`` (no preset).
@@ -66,13 +67,27 @@ FRICTION_PRESETS = {
 # mode kinds of LinearModel.modes()
 KIND_TEXT = {
     "integrator": "valve integrator (air mass <-> leg position)",
-    "rigid-body": "rigid-body mode on the pneumatic stiffness",
-    "rod": "piston on rod + air spring",
-    "pressure": "pressure integrator (pistons stuck)",
+    "rigid-air": "rigid-body mode on the air springs",
+    "rigid-rod": "rigid-body mode on the rods (pistons held)",
+    "piston": "piston mode (M_p on rod + air spring)",
+    "pressure": "pressure mode",
     "frozen": "frozen piston state (stuck)",
-    "real": "real (overdamped) mode",
     "other": "other",
 }
+
+
+def _clusters(lam, rtol=1e-6):
+    """Groups (index lists) of numerically repeated eigenvalues."""
+    out = []
+    for i in np.argsort(np.abs(lam), kind="stable"):
+        for c in out:
+            l0 = lam[c[0]]
+            if abs(lam[i] - l0) <= rtol * max(1.0, abs(l0)):
+                c.append(int(i))
+                break
+        else:
+            out.append([int(i)])
+    return out
 
 
 # --------------------------------------------------------------------------- names and patterns
@@ -233,16 +248,19 @@ class LinearModel:
         return Path(path)
 
     def to_control(self, inputs=None, outputs=None):
-        """python-control StateSpace (names attached).  python-control is optional: without it
-        this raises ImportError saying how to install it (``pip install control``)."""
+        """python-control StateSpace with the signal names attached ('.' is not allowed in
+        python-control names and becomes '_': 'leg[1].d' -> 'leg[1]_d').  python-control is
+        optional: without it this raises ImportError saying how to install it
+        (``pip install control``)."""
         try:
             import control
         except ImportError as e:
             raise ImportError("LinearModel.to_control needs python-control, which is not installed "
                               "(pip install control); the matrices are in .A/.B/.C/.D") from e
         m = self.subsystem(inputs, outputs) if (inputs is not None or outputs is not None) else self
-        return control.ss(m.A, m.B, m.C, m.D, states=list(m.state_names), inputs=list(m.input_names),
-                          outputs=list(m.output_names))
+        fix = lambda names: [n.replace(".", "_") for n in names]  # noqa: E731
+        return control.ss(m.A, m.B, m.C, m.D, states=fix(m.state_names), inputs=fix(m.input_names),
+                          outputs=fix(m.output_names))
 
     # ----------------------------------------------------------------- linear responses
     def discretize(self, ts):
@@ -299,105 +317,109 @@ class LinearModel:
         return np.linalg.eigvals(self.A)
 
     def modes(self):
-        """One row (dict) per real eigenvalue or complex pair, sorted by frequency:
-        eigenvalue (the one with Im >= 0), freq_hz (|lambda| / 2 pi, natural frequency),
-        damped_hz (Im / 2 pi), zeta (damping ratio -Re/|lambda|; 1 for a real stable
-        eigenvalue, nan for an integrator), tau_s (1/|Re| for real ones), kind (see KIND_TEXT),
-        participation (per state field p_d/x_pos/x_pos_dot/d/d_dot: summed participation
-        factors |w_k v_k|, scale-invariant, summing to 1), dominant (the leading fields),
-        shape (rigid-body modes: the pose direction of the mode, from d(pose)/d(d) applied to the
-        leg-length part of the eigenvector; rotations weighted by the platform radius r_B)."""
+        """One row (dict) per eigenvalue, complex pairs as one row (the eigenvalue with Im > 0),
+        sorted by natural frequency.  Keys: eigenvalue; freq_hz = |lambda| / 2 pi (natural
+        frequency); damped_hz = |Im| / 2 pi; zeta = -Re / |lambda| (nan for a zero eigenvalue);
+        tau_s = 1/|Re| for a real one; pair; kind (KIND_TEXT); participation (per state field
+        p_d/x_pos/x_pos_dot/d/d_dot: summed participation factors |w_k v_k| of the mode, which do
+        not depend on the units or scaling of the states, summing to 1); dominant (the fields with
+        >= 15 %); cluster (index of the group of repeated eigenvalues it belongs to; symmetric
+        modes come in pairs); shape (rigid-body modes: the pose components of the mode's
+        cluster, from d(pose)/d(leg lengths) applied to the leg-length part of the
+        eigenvectors, rotations weighted by the platform radius r_B).
+
+        Zero eigenvalues are split by structure: 'frozen' = a state whose derivative is
+        identically zero (a stuck piston's x_pos, x_pos_dot), 'pressure' = a state driven only by
+        the inputs and feeding nothing (a stuck piston's p_d), 'integrator' = the rest (the valve
+        integrators: leg position <-> air mass, whose conserved quantity is p_d - (a - b) x_pos)."""
         A = self.A
+        n = A.shape[0]
         lam, V = np.linalg.eig(A)
         W = np.linalg.inv(V)                     # rows: left eigenvectors, W V = I
-        part = np.abs(W.T * V)                   # participation p[k, i] of state k in mode i
-        scale = np.max(np.abs(lam)) if lam.size else 1.0
-        zero_tol = 1e-8 * max(scale, 1.0)
-        fields = STATE_FIELDS if self.n_states == len(STATE_NAMES) else None
+        part = np.abs(W.T * V)                   # participation of state k in mode i
+        clusters = _clusters(lam)
+        fields = STATE_FIELDS if n == len(STATE_NAMES) else None
+        zero_tol = 1e-8 * max(1.0, float(np.max(np.abs(lam))))
+        # structural zero modes
+        rs = np.max(np.abs(A), axis=1)
+        zero_row = np.all(np.abs(A) <= 1e-12 * max(1.0, rs.max()), axis=1)
+        zero_col = np.all(np.abs(A) <= 1e-12 * max(1.0, rs.max()), axis=0)
+        has_input = np.any(self.B != 0, axis=1)
+        n_frozen = int(np.sum(zero_row & ~has_input))
+        n_press = int(np.sum(zero_row & has_input & zero_col))
+        zero_kinds = ["frozen"] * n_frozen + ["pressure"] * n_press
         rows = []
-        used = np.zeros(len(lam), bool)
-        order = np.argsort(np.abs(lam))
-        for i in order:
-            if used[i]:
+        for ci, idx in enumerate(clusters):
+            lam_c = lam[idx].mean()
+            is_zero = abs(lam_c) <= zero_tol
+            # one row per eigenvalue of the cluster with Im >= 0 (pairs: the partner is implied)
+            pair = (not is_zero) and abs(lam_c.imag) > 1e-9 * abs(lam_c)
+            if pair and lam_c.imag < 0:
                 continue
-            l = lam[i]
-            is_zero = abs(l) <= zero_tol
-            pair = (not is_zero) and abs(l.imag) > 1e-9 * abs(l)
-            used[i] = True
-            idx = [i]
-            if pair:                              # its conjugate
-                cand = [j for j in np.argsort(np.abs(lam - np.conj(l))) if not used[j]]
-                if cand:
-                    used[cand[0]] = True
-                    idx.append(cand[0])
-                l = l if l.imag > 0 else np.conj(l)
             p = part[:, idx].sum(axis=1)
             p = p / p.sum() if p.sum() > 0 else p
-            if fields:
-                pf = {f: float(p[k::5].sum()) for k, f in enumerate(fields)}
+            pf = {f: float(p[k::5].sum()) for k, f in enumerate(fields)} if fields else {}
+            dominant = [f for f, v in sorted(pf.items(), key=lambda kv: -kv[1]) if v >= 0.15][:3]
+            if is_zero:
+                kinds = [zero_kinds.pop(0) if zero_kinds else "integrator" for _ in idx]
             else:
-                pf = {}
-            wn = 0.0 if is_zero else float(abs(l))
-            zeta = float("nan") if is_zero else float(-l.real / abs(l))
-            row = dict(eigenvalue=complex(0.0) if is_zero else complex(l), freq_hz=wn / (2 * np.pi),
-                       damped_hz=0.0 if is_zero else float(abs(l.imag)) / (2 * np.pi), zeta=zeta,
-                       tau_s=(float("inf") if is_zero else (1.0 / abs(l.real) if (not pair and l.real != 0) else float("nan"))),
-                       pair=bool(pair), participation=pf, raw=np.array(l))
-            row["dominant"] = [f for f, v in sorted(pf.items(), key=lambda kv: -kv[1]) if v >= 0.15][:3]
-            row["kind"] = self._kind(row, is_zero, pair, V[:, i])
-            row["shape"] = self._shape(V[:, i]) if row["kind"] == "rigid-body" else ""
-            rows.append(row)
-        rows.sort(key=lambda r: (r["freq_hz"], r["kind"]))
+                kinds = [self._kind(pf, pair)] * len(idx)
+            shape = self._shape(V[:, idx]) if kinds[0].startswith("rigid") else ""
+            for k, i in zip(kinds, idx):
+                l = complex(lam[i])
+                if is_zero:
+                    l = 0j
+                elif pair and l.imag < 0:
+                    l = l.conjugate()
+                rows.append(dict(
+                    eigenvalue=l, freq_hz=abs(l) / (2 * np.pi), damped_hz=abs(l.imag) / (2 * np.pi),
+                    zeta=float("nan") if is_zero else -l.real / abs(l),
+                    tau_s=float("inf") if is_zero else (float("nan") if pair else 1.0 / abs(l.real)),
+                    pair=bool(pair), kind=k, participation=pf,
+                    dominant={"frozen": ["x_pos", "x_pos_dot"], "pressure": ["p_d"]}.get(k, dominant),
+                    cluster=ci, shape=shape))
+        rows.sort(key=lambda r: (r["freq_hz"], r["kind"], r["cluster"]))
         return rows
 
-    def _kind(self, row, is_zero, pair, v):
-        pf = row["participation"]
+    @staticmethod
+    def _kind(pf, pair):
         if not pf:
-            return "integrator" if is_zero else "other"
-        if is_zero:
-            if pf["x_pos"] + pf["x_pos_dot"] > 0.9:
-                return "frozen"
-            if pf["p_d"] > 0.9:
-                return "pressure"
-            return "integrator"
-        if not pair:
-            return "real"
-        # rod modes: the piston moves against the platform (rod deflection x_pos - d);
-        # rigid-body modes: piston and platform move together (x_pos ~ d).
-        X = v.reshape(N_LEGS, 5)
-        defl = np.linalg.norm(X[:, 1] - X[:, 3])
-        mot = np.linalg.norm(X[:, 3]) + np.linalg.norm(X[:, 1])
-        if mot == 0:
             return "other"
-        return "rod" if defl > 0.2 * mot else "rigid-body"
+        pres = pf["p_d"]
+        pist = pf["x_pos"] + pf["x_pos_dot"]
+        plat = pf["d"] + pf["d_dot"]
+        if pres > 0.6:
+            return "pressure"
+        if plat > pist:
+            return "rigid-air" if pres >= 0.1 else "rigid-rod"
+        return "piston"
 
-    def _shape(self, v):
-        if self.P_pose_d is None:
+    def _shape(self, Vc):
+        """Pose components of a cluster of rigid-body modes (rotations weighted by r_B)."""
+        if self.P_pose_d is None or Vc.shape[0] != len(STATE_NAMES):
             return ""
-        X = v.reshape(N_LEGS, 5)
-        q = self.P_pose_d @ X[:, 3]
-        r = self.parameters.get("r_B", 0.3) if self.parameters else 0.3
-        w = np.abs(q) * np.array([1, 1, 1, r, r, r])
+        r = float(self.parameters.get("r_B", 0.3))
+        w = np.zeros(6)
+        for k in range(Vc.shape[1]):
+            q = self.P_pose_d @ Vc[:, k].reshape(N_LEGS, 5)[:, 3]
+            q = np.abs(q) * np.array([1, 1, 1, r, r, r])
+            if q.max() > 0:
+                w += (q / np.linalg.norm(q)) ** 2
+        if w.max() == 0:
+            return ""
         labels = ("x", "y", "z", "yaw", "pitch", "roll")
         order = np.argsort(-w)
-        keep = [labels[k] for k in order if w[k] >= 0.3 * w[order[0]]]
-        return "+".join(keep)
+        amp = np.sqrt(w)
+        return "+".join(labels[k] for k in order if amp[k] >= 0.1 * amp[order[0]])
 
     def modes_table(self, fmt="text"):
-        """The modal table: identical rows (symmetric modes) merged with a multiplicity."""
-        rows = self.modes()
+        """The modal table (fmt 'text', 'markdown' or 'rows'): one line per group of repeated
+        eigenvalues (the count includes both members of a complex pair)."""
         merged = []
-        for r in rows:
-            if merged:
-                m = merged[-1]
-                same = (m["kind"] == r["kind"] and
-                        abs(m["freq_hz"] - r["freq_hz"]) <= 1e-6 * max(1e-9, r["freq_hz"]) + 1e-12 and
-                        (np.isnan(m["zeta"]) and np.isnan(r["zeta"]) or abs(m["zeta"] - r["zeta"]) < 1e-6))
-                if same:
-                    m["count"] += 1
-                    if r["shape"] and r["shape"] not in m["shape"].split(" / "):
-                        m["shape"] = (m["shape"] + " / " + r["shape"]) if m["shape"] else r["shape"]
-                    continue
+        for r in self.modes():
+            if merged and merged[-1]["cluster"] == r["cluster"] and merged[-1]["kind"] == r["kind"]:
+                merged[-1]["count"] += 1
+                continue
             merged.append(dict(r, count=1))
         if fmt == "rows":
             return merged
@@ -408,11 +430,11 @@ class LinearModel:
             lines.append("| " + " | ".join(head) + " |")
             lines.append("|" + "---|" * len(head))
         else:
-            lines.append(f"{'#':>3}  {'eigenvalue [1/s]':>24}  {'f_n [Hz]':>9}  {'zeta':>6}  "
-                         f"{'kind':<44}  {'dominant states':<22}  shape")
+            lines.append(f"{'#':>3}  {'eigenvalue [1/s]':>22}  {'f_n [Hz]':>9}  {'zeta':>6}  "
+                         f"{'kind':<46}  {'dominant states':<24}  shape")
         for r in merged:
             lam = r["eigenvalue"]
-            if r["kind"] in ("integrator", "pressure", "frozen"):
+            if r["kind"] in ("integrator", "pressure", "frozen") and lam == 0:
                 ev = "0"
             elif r["pair"]:
                 ev = f"{lam.real:.4g} ± {abs(lam.imag):.4g}j"
@@ -420,60 +442,49 @@ class LinearModel:
                 ev = f"{lam.real:.4g}"
             cnt = r["count"] * (2 if r["pair"] else 1)
             zs = "-" if np.isnan(r["zeta"]) else f"{r['zeta']:.3f}"
-            cells = [str(cnt), ev, f"{r['freq_hz']:.3f}", zs, KIND_TEXT[r["kind"]],
-                     ", ".join(r["dominant"]), r["shape"]]
+            if r["kind"] == "pressure" and lam == 0:
+                kind = "pressure integrator (valve -> p_d only)"
+            else:
+                kind = KIND_TEXT[r["kind"]] + ("" if r["pair"] or lam == 0 else " (real)")
+            cells = [str(cnt), ev, f"{r['freq_hz']:.3f}", zs, kind, ", ".join(r["dominant"]), r["shape"]]
             if md:
                 lines.append("| " + " | ".join(cells) + " |")
             else:
-                lines.append(f"{cells[0]:>3}  {cells[1]:>24}  {cells[2]:>9}  {cells[3]:>6}  "
-                             f"{cells[4]:<44}  {cells[5]:<22}  {cells[6]}")
+                lines.append(f"{cells[0]:>3}  {cells[1]:>22}  {cells[2]:>9}  {cells[3]:>6}  "
+                             f"{cells[4]:<46}  {cells[5]:<24}  {cells[6]}")
         return "\n".join(lines)
 
-    def ranks(self, inputs=None, outputs=None, rtol=1e-8):
-        """Controllability and observability ranks by the PBH (Hautus) test in nominal-scaled
-        variables: for each distinct eigenvalue lambda (clusters of repeated ones),
-        n - rank[lambda I - A, B] modes are uncontrollable and n - rank[lambda I - A; C]
-        unobservable; rank = n - the sum.  A singular value below rtol * ||[A B]|| counts as zero
-        (the entries are accurate to ~1e-9 relative).  inputs/outputs: names or patterns
-        (default: all inputs, the model's outputs).  Returns a dict with 'n',
-        'controllable', 'observable', the inputs and outputs used, and the smallest relative
-        PBH singular values over the modes ('ctrb_margin', 'obsv_margin')."""
+    def ranks(self, inputs=None, outputs=None, rtol=1e-10):
+        """Controllability and observability ranks by the modal (PBH eigenvector) test in
+        nominal-scaled variables.  For each group of repeated eigenvalues with left eigenvectors
+        W_c and right eigenvectors V_c (orthonormalised), rank(W_c^H B) modes are controllable and
+        rank(C V_c) observable; a singular value below rtol * ||B|| (rtol * ||C||) counts as zero.
+        Structural zeros (a stuck piston) are exact zeros; the smallest non-zero modal index of
+        the model is returned too ('ctrb_margin', 'obsv_margin', relative), to show how far the
+        weakest mode is from the threshold.  (Krylov ranks of [B, AB, ..., A^29 B] are useless
+        here: the eigenvalues span 0 .. 3e4 1/s.)  inputs/outputs: names or patterns (default:
+        all inputs, the model's outputs)."""
         m = self.subsystem(inputs, outputs) if (inputs is not None or outputs is not None) else self
         A, B, C, _ = m.scaled()
         n = A.shape[0]
-        lam = np.linalg.eigvals(A)
-        clusters = []
-        for l in sorted(lam, key=lambda z: (abs(z), z.imag)):
-            for c in clusters:
-                if abs(l - c[0]) <= 1e-6 * max(1.0, abs(c[0])):
-                    c[1] += 1
-                    break
-            else:
-                clusters.append([l, 1])
-
-        def deficiency(M, size, ref):
-            s = np.linalg.svd(M, compute_uv=False)
-            tol = rtol * ref
-            r = int(np.sum(s > tol))
-            smin = s[min(len(s), n) - 1] / ref
-            return min(size, n - r), smin
-
-        refc = np.linalg.norm(np.hstack([A, B]), 2)
-        refo = np.linalg.norm(np.vstack([A, C]), 2)
-        unc = uno = 0
+        lam, V = np.linalg.eig(A)
+        W = np.linalg.inv(V)
+        nb, nc = np.linalg.norm(B, 2), np.linalg.norm(C, 2)
+        ctrb = obsv = 0
         mc = mo = np.inf
-        for l, size in clusters:
-            L = l * np.eye(n) - A
-            dc, sc = deficiency(np.hstack([L, B]), size, refc)
-            do, so = deficiency(np.vstack([L, C]), size, refo)
-            unc += dc
-            uno += do
-            if dc == 0:
-                mc = min(mc, sc)
-            if do == 0:
-                mo = min(mo, so)
-        return dict(n=n, controllable=n - unc, observable=n - uno, inputs=list(m.input_names),
-                    outputs=list(m.output_names), ctrb_margin=float(mc), obsv_margin=float(mo))
+        for idx in _clusters(lam):
+            Qr, _ = np.linalg.qr(V[:, idx])
+            Ql, _ = np.linalg.qr(W[idx].conj().T)
+            sc = np.linalg.svd(Ql.conj().T @ B, compute_uv=False) / max(nb, 1e-300)
+            so = np.linalg.svd(C @ Qr, compute_uv=False) / max(nc, 1e-300)
+            ctrb += int(np.sum(sc > rtol))
+            obsv += int(np.sum(so > rtol))
+            if np.any(sc > rtol):
+                mc = min(mc, float(sc[sc > rtol].min()))
+            if np.any(so > rtol):
+                mo = min(mo, float(so[so > rtol].min()))
+        return dict(n=n, controllable=ctrb, observable=obsv, inputs=list(m.input_names),
+                    outputs=list(m.output_names), ctrb_margin=mc, obsv_margin=mo, rtol=rtol)
 
     def summary(self):
         lines = [f"linear model of {Path(self.fmu).name or 'the FMU'}: {self.n_states} states, "
@@ -646,7 +657,7 @@ def linearize(pose0=None, inputs=None, friction="slip", outputs=None, params=Non
         if friction not in FRICTION_PRESETS:
             raise ValueError(f"friction must be one of {sorted(FRICTION_PRESETS)} or None, got {friction!r}")
         clash = set(FRICTION_PRESETS[friction]) & set(params)
-        if clash and friction != "stuck":
+        if clash:
             raise ValueError(f"friction={friction!r} sets {sorted(FRICTION_PRESETS[friction])}; "
                              f"use friction=None to set {sorted(clash)} yourself")
         start = {**FRICTION_PRESETS[friction], **params}
