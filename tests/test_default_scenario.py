@@ -3,7 +3,7 @@ of the FMU with a per-leg PID (+ rate feed-forward) at 1 kHz, driven from fmpy.
 
 One 3 s run (module fixture, ~2-3 s wall) covers the 0.5 s fade-in and 1.25 periods of the
 0.5 Hz reference.  The bounds are about 2x the figures measured for this run (FMU 0.1.0, fmpy
-0.3.32, CVODE rtol 1e-6, gains Kp 20, Ki 20, Kd 40, Tf 1 ms, Kff 11.2, Tt 0.1); the run is
+0.3.32, Co-Simulation with the embedded CVODE at cs.rtol 1e-6, stick-slip friction, gains Kp 20, Ki 20, Kd 40, Tf 1 ms, Kff 11.2, Tt 0.1); the run is
 deterministic, so the margin is for legitimate model/solver changes, not for noise.  A loop that
 has lost its rate feedback (Kd = 0: RMS z ~3 mm, roll ~0.23 deg) or gone unstable in sway
 (x/y tens of mm) fails them.
@@ -32,21 +32,21 @@ def scenario(fmu_path, tmp_path_factory):
 
 
 def test_heave_tracking(scenario):
-    # measured (t >= 0.5 s): RMS 0.698 mm, peak 1.298 mm on a 30 mm amplitude
+    # measured (t >= 0.5 s): RMS 0.683 mm, peak 1.102 mm on a 30 mm amplitude
     assert scenario["rms_z_mm"] < 1.4
     assert scenario["peak_z_mm"] < 2.6
 
 
 def test_roll_tracking(scenario):
-    # measured (t >= 0.5 s): RMS 0.0864 deg, peak 0.165 deg on a 3 deg amplitude (mostly the
+    # measured (t >= 0.5 s): RMS 0.0711 deg, peak 0.151 deg on a 3 deg amplitude (mostly the
     # lightly damped ~9 Hz tilt mode ringing, which a leg-length PID cannot damp)
     assert scenario["rms_roll_deg"] < 0.17
     assert scenario["peak_roll_deg"] < 0.33
 
 
 def test_leg_and_off_axis_errors(scenario):
-    # measured: leg errors RMS 0.741 mm, peak 2.26 mm; x/y (reference 0) peak 0.667 mm,
-    # yaw/pitch (reference 0) peak 0.199 deg.  The sway mode (1.56 Hz, zeta 0.03) is the one a
+    # measured: leg errors RMS 0.670 mm, peak 1.51 mm; x/y (reference 0) peak 0.508 mm,
+    # yaw/pitch (reference 0) peak 0.109 deg.  The sway mode (1.56 Hz, zeta 0.03) is the one a
     # too-high Kp destabilises: it shows up here first.
     assert scenario["rms_leg_mm"] < 1.5
     assert scenario["peak_leg_mm"] < 4.5
@@ -59,7 +59,7 @@ def test_valve_voltages_within_saturation(scenario):
     U = np.stack([rec[f"u[{i}]"] for i in range(1, 7)])
     assert np.all(np.isfinite(U))
     assert np.max(np.abs(U)) <= scenario["u_max_V"] == 10.0
-    # measured peak 3.45 V: the loop never saturates, anti-windup stays idle
+    # measured peak 2.66 V: the loop never saturates, anti-windup stays idle
     assert scenario["peak_u_V"] < 7.0
     assert scenario["saturated_fraction"] == 0.0
 
