@@ -1,6 +1,7 @@
 """The hybrid stick-slip / end-stop model (docs/model.md section 7): the FMU (C, events located by
 fmpy's CVODE on the 18 indicators) against the independent reference (its own event loop over
 scipy's Radau), on identical held inputs."""
+import ctypes
 import re
 
 import numpy as np
@@ -100,3 +101,34 @@ def test_platform_trajectory_with_stick_slip_agrees():
     _compare_events(ea, list(b["events"]), 1e-6)
     for n in names:
         assert np.max(np.abs(a[n] - b[n])) < 3e-7, n
+
+
+def test_event_indicators_match_reference(fmu_path):
+    """The 18 indicators (docs/model.md 7.3) at 100 random states, in the initial modes (all
+    pistons stuck, no contact): F_s0 - |F_app| (F_app from pressures, rod deflection and rod
+    damping) and the stop distances. Same formulas, different code: 1e-9 relative to the largest
+    indicator of its kind (F_app ~ 1e2..1e3 N here) covers rounding; a missing term (e.g. the
+    rod damping c_rod d_dot ~ 10..600 N) is far above it."""
+    from harness import INPUT_NAMES, Instance
+    from test_fmu_vs_reference import random_state
+    P = ref.load_params()
+    inst = Instance(fmu_path)
+    inst.initialize()
+    x0 = inst.states()
+    modes = ref.initial_modes(P, x0)
+    assert np.all(modes.mode == 0)
+    rng = np.random.default_rng(11)
+    for _ in range(100):
+        _, x = random_state(rng)
+        x[2::5] = 0.0                       # stuck pistons: zero velocity
+        u = rng.uniform(-5, 5, 6)
+        inst.set_named(dict(zip(INPUT_NAMES, [*u, 0, 0, 0, 0, 0, 0])))
+        inst.set_states(x)
+        zc = (ctypes.c_double * 18)()
+        inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 18)
+        z = np.array(zc)
+        zr = ref.event_indicators(P, x, u, (0, 0, 0), (0, 0, 0), modes)
+        for k in range(3):
+            scale = np.max(np.abs(zr[k::3]))
+            assert np.max(np.abs(z[k::3] - zr[k::3])) <= 1e-9 * scale, (k, z[k::3], zr[k::3])
+    inst.free()
