@@ -78,6 +78,14 @@ if(SP_BUILD_TESTS)
   target_link_libraries(test_physics PRIVATE sp_physics)
   add_test(NAME test_physics COMMAND test_physics)
 
+  # the FMI glue linked statically (directional derivatives, FMU state, serialization)
+  add_executable(test_fmi_glue "${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/test_fmi_glue.c" fmi2_glue.c)
+  add_dependencies(test_fmi_glue model_vars)
+  target_include_directories(test_fmi_glue PRIVATE "${GEN_DIR}" "${FMI_HEADERS_DIR}")
+  target_compile_options(test_fmi_glue PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
+  target_link_libraries(test_fmi_glue PRIVATE sp_physics)
+  add_test(NAME test_fmi_glue COMMAND test_fmi_glue)
+
   # The glue linked statically, so the benchmark times the fmi2 entry points themselves.
   add_executable(bench_derivatives "${CMAKE_CURRENT_SOURCE_DIR}/../bench/bench_derivatives.c" fmi2_glue.c)
   add_dependencies(bench_derivatives model_vars)

@@ -1,6 +1,7 @@
-"""The C physics' own unit tests (tests/c/test_physics.c) and the FMI glue (through the
-benchmark harness, which runs the full instantiate/initialise/evaluate/free sequence), built
-with AddressSanitizer + UBSan, and the release build under valgrind memcheck."""
+"""The C physics' own unit tests (tests/c/test_physics.c), the FMI glue's directional
+derivatives and FMU-state paths (tests/c/test_fmi_glue.c) and the ME/CS hot paths (the benchmark
+harnesses: instantiate, initialise, evaluate or step, free), built with AddressSanitizer + UBSan,
+and the release build under valgrind memcheck."""
 import os
 import re
 import shutil
@@ -32,12 +33,13 @@ def _run(cmd, **env):
     return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, env=e)
 
 
-def test_physics_unit_tests_clean_under_asan_ubsan(asan_build):
-    r = _run([asan_build / "test_physics"], ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
+@pytest.mark.parametrize("prog,min_checks", [("test_physics", 4000), ("test_fmi_glue", 80)])
+def test_c_unit_tests_clean_under_asan_ubsan(asan_build, prog, min_checks):
+    r = _run([asan_build / prog], ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
              UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
     assert r.returncode == 0, r.stdout + r.stderr
     passed, failed = _passed_line(r.stdout)
-    assert failed == 0 and passed > 1000
+    assert failed == 0 and passed >= min_checks
     assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
 
 
@@ -54,7 +56,8 @@ def test_fmi_glue_clean_under_asan_ubsan(asan_build, prog, args, needle):
 
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
-@pytest.mark.parametrize("prog,args", [("test_physics", []), ("bench_derivatives", ["500"]), ("bench_dostep", ["50"])])
+@pytest.mark.parametrize("prog,args", [("test_physics", []), ("test_fmi_glue", []), ("bench_derivatives", ["500"]),
+                                       ("bench_dostep", ["50"])])
 def test_clean_under_valgrind(fmu_path, prog, args):
     exe = ROOT / "build" / "release" / prog
     r = _run(["valgrind", "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect",
