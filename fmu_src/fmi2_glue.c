@@ -642,13 +642,11 @@ static size_t serialize(const Instance *S, const State *st, unsigned char *buf, 
     put_u32(&b, SP_NSTATES);
     put_i32(&b, (int)S->type);
     fields(&b, &copy, 0);
-    size_t total = b.pos + 4;
+    size_t total = b.pos + 4; /* + the checksum */
     if (buf && total <= cap) {
         Bytes l = {buf, len_pos, cap, 0};
         put_u32(&l, (unsigned)total);
         put_u32(&b, fnv1a(buf, b.pos));
-    } else {
-        b.pos += 4;
     }
     return total;
 }
@@ -737,10 +735,9 @@ static fmi2Status eval_at(Instance *S, const double x[SP_NSTATES], const SP_Inpu
     return fmi2OK;
 }
 
-static double unknown_value(const Instance *S, const SP_Var *v, const double x[SP_NSTATES], const SP_Eval *ev) {
+static double unknown_value(const SP_Var *v, const double x[SP_NSTATES], const SP_Eval *ev) {
     if (v->kind == SP_VK_DERIV) return ev->dx[v->pos];
     if (v->kind == SP_VK_STATE) return x[v->pos];
-    (void)S;
     return *(const double *)((const char *)&ev->out + v->pos);
 }
 
@@ -766,13 +763,11 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
         double r = fabs(dvKnown[k]) / v->nominal;
         if (r > scale) scale = r;
     }
-    const SP_Var *unk[256];
     for (size_t k = 0; k < nUnknown; k++) {
         const SP_Var *v = find_var(vUnknown_ref[k]);
         if (!v) return fail(S, fmi2Error, fn, "unknown value reference %u", vUnknown_ref[k]);
         if (v->kind != SP_VK_DERIV && v->kind != SP_VK_OUTPUT && v->kind != SP_VK_STATE)
             return fail(S, fmi2Error, fn, "%s is not an unknown (a derivative, a Real output or a state)", v->name);
-        if (k < 256) unk[k] = v;
     }
     if (scale == 0.0) { /* zero seed: zero derivative */
         for (size_t k = 0; k < nUnknown; k++) dvUnknown[k] = 0.0;
@@ -801,8 +796,8 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     if (st == fmi2OK) st = eval_at(S, xm, &im, &fk2, evm, fn);
     if (st == fmi2OK)
         for (size_t k = 0; k < nUnknown; k++) {
-            const SP_Var *v = k < 256 ? unk[k] : find_var(vUnknown_ref[k]);
-            dvUnknown[k] = (unknown_value(S, v, xp, evp) - unknown_value(S, v, xm, evm)) / (2 * h);
+            const SP_Var *v = find_var(vUnknown_ref[k]); /* checked above */
+            dvUnknown[k] = (unknown_value(v, xp, evp) - unknown_value(v, xm, evm)) / (2 * h);
         }
     free(evp);
     return st;
