@@ -12,18 +12,8 @@
 #include <time.h>
 
 #include "fmi2Functions.h"
+#include "bench_common.h"
 #include "model_vars.h"
-
-static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c, fmi2String m, ...) {
-    (void)e;
-    if (s != fmi2OK) fprintf(stderr, "[%s] %s: %s\n", n, c, m);
-}
-
-static double now(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
 
 static int run(const char *label, long n, int moving) {
     fmi2CallbackFunctions cb = {logger, NULL, NULL, NULL, NULL};

@@ -8,20 +8,11 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "check.h"
 #include "model_vars.h"
 
-static int n_failed = 0, n_passed = 0, n_logged = 0;
+static int n_logged = 0;
 
-#define CHECK(cond, ...)                                                                          \
-    do {                                                                                          \
-        if (cond) n_passed++;                                                                     \
-        else {                                                                                    \
-            n_failed++;                                                                           \
-            printf("FAIL %s:%d: ", __FILE__, __LINE__);                                           \
-            printf(__VA_ARGS__);                                                                  \
-            printf("\n");                                                                         \
-        }                                                                                         \
-    } while (0)
 
 static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c, fmi2String m, ...) {
     (void)e;
@@ -128,6 +119,5 @@ int main(void) {
     test_me();
     test_cs();
     CHECK(n_logged > 0, "nothing logged");
-    printf("%d passed, %d failed\n", n_passed, n_failed);
-    return n_failed ? 1 : 0;
+    return check_summary();
 }

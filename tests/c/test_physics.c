@@ -5,28 +5,18 @@
 #include <string.h>
 
 #include "linalg.h"
+#include "check.h"
 #include "model_vars.h"
 #include "physics.h"
 
 #define PI 3.14159265358979323846
 
-static int n_failed = 0, n_passed = 0;
 
 /* The tests of the core model use the smooth friction law and no contact. */
 static const SP_IntParams SMOOTH = {SP_FRICTION_SMOOTH};
 static const SP_IntParams STICK_SLIP = {SP_FRICTION_STICK_SLIP};
 static const SP_Modes NO_MODES = {{0}, {0}, {0}};
 
-#define CHECK(cond, ...)                                                                          \
-    do {                                                                                          \
-        if (cond) n_passed++;                                                                     \
-        else {                                                                                    \
-            n_failed++;                                                                           \
-            printf("FAIL %s:%d: ", __FILE__, __LINE__);                                           \
-            printf(__VA_ARGS__);                                                                  \
-            printf("\n");                                                                         \
-        }                                                                                         \
-    } while (0)
 
 static void defaults(SP_Params *P, SP_Inputs *in) {
     memset(P, 0, sizeof *P);
@@ -345,6 +335,5 @@ int main(void) {
     test_pneumatics_eq61(P, in);
     test_domain(P, in);
     test_stick_slip(P, in);
-    printf("%d passed, %d failed\n", n_passed, n_failed);
-    return n_failed ? 1 : 0;
+    return check_summary();
 }
