@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # StewartPneumatic quick start.
-#   ./run.sh demo   set up (Python venv; system packages gcc, cmake, SUNDIALS, valgrind if missing),
+#   ./run.sh demo   set up (Python venv; system packages gcc, cmake, SUNDIALS, valgrind + libc6-dbg if missing),
 #                   build dist/StewartPneumatic.fmu
 #                   and run the default scenario: results/default_scenario.csv and .png
 #   ./run.sh test   set up, build, and run the whole test suite
@@ -13,6 +13,8 @@ setup_system() {
   command -v gcc >/dev/null || missing+=(gcc)
   [ -x /usr/bin/cmake ] || command -v cmake >/dev/null || missing+=(cmake)
   command -v valgrind >/dev/null || missing+=(valgrind)
+  # valgrind needs glibc's debug symbols (an unstripped ld.so) or it refuses to start
+  dpkg -s libc6-dbg >/dev/null 2>&1 || missing+=(libc6-dbg)
   command -v nm >/dev/null || missing+=(binutils)
   [ -f /usr/include/cvode/cvode.h ] && [ -f /usr/lib/x86_64-linux-gnu/libsundials_cvode.a ] || missing+=(libsundials-dev)
   if [ ${#missing[@]} -gt 0 ]; then
