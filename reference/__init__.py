@@ -13,6 +13,8 @@ from .model import derivatives, initial_state, outputs
 from .hybrid import (EVENT_KINDS, N_INDICATORS, SLIP_NEG, SLIP_POS, SMOOTH, STUCK, Modes,
                      applied_forces, event_indicators, handle_event, initial_modes)
 from .simulation import simulate
+from .hybrid import I_DOM, domain_indicator
+from .valve import orifice_flow, valve_cv_for_kv
 
 __all__ = [
     "load_params", "model_variables", "output_names", "state_names", "state_nominals",
@@ -24,4 +26,5 @@ __all__ = [
     "derivatives", "initial_state", "outputs", "simulate",
     "EVENT_KINDS", "N_INDICATORS", "SLIP_NEG", "SLIP_POS", "SMOOTH", "STUCK", "Modes",
     "applied_forces", "event_indicators", "handle_event", "initial_modes",
+    "I_DOM", "domain_indicator", "orifice_flow", "valve_cv_for_kv",
 ]

@@ -1,5 +1,6 @@
 """Discrete state of the hybrid model: stick-slip friction modes and end-stop contact flags,
-their event indicators and the event iteration (docs/model.md sections 6 and 7).
+their event indicators (with the domain indicator z_dom, s. 7.3 and 11) and the event
+iteration (docs/model.md sections 6 and 7).
 
 The discrete state is a ``Modes`` object (one entry per leg):
 
@@ -19,7 +20,8 @@ from . import legs
 from .params import N_LEGS, N_STATES
 
 STUCK, SLIP_POS, SLIP_NEG, SMOOTH = 0, 1, -1, 2
-N_INDICATORS = 3 * N_LEGS
+N_INDICATORS = 3 * N_LEGS + 1               # s. 7.3: three per leg, then z_dom
+I_DOM = 3 * N_LEGS                           # index of z_dom (0-based)
 EVENT_KINDS = ("stick", "breakaway", "reversal", "contact_lower_on", "contact_lower_off",
                "contact_upper_on", "contact_upper_off")
 MAX_SWEEPS = 10                              # s. 7.4: "at most 10 sweeps"
@@ -134,10 +136,56 @@ def applied_forces(params, x, modes):
     return legs.applied_force(params, X[:, 0], X[:, 1], X[:, 3], X[:, 4], modes.lower, modes.upper)
 
 
+def domain_limits(params):
+    """(p_floor, d_lo, d_hi) of s. 7.3 / 11: p_floor = 1 % of p_atm, d_lo = d_min - 5 % of the
+    stroke, d_hi = d_max + 5 % of the stroke."""
+    L = legs.stroke(params)
+    return 0.01 * params["p_atm"], params["d_min"] - 0.05 * L, params["d_max"] + 0.05 * L
+
+
+def domain_terms(params, x):
+    """The three per-leg terms of z_dom (s. 7.3), shape (6, 3): (min(p_p, p_n) - p_floor)/p_atm,
+    (d - d_lo)/stroke, (d_hi - d)/stroke."""
+    X = _legs(x)
+    L = legs.stroke(params)
+    p_floor, d_lo, d_hi = domain_limits(params)
+    pp, pn = legs.chamber_pressures(params, X[:, 0])
+    d = X[:, 3]
+    return np.stack([(np.minimum(pp, pn) - p_floor) / params["p_atm"],
+                     (d - d_lo) / L, (d_hi - d) / L], axis=1)
+
+
+def domain_indicator(params, x):
+    """z_dom (s. 7.3): the distance to the end of the model's domain; > 0 inside."""
+    return float(np.min(domain_terms(params, x)))
+
+
+def domain_reason(params, x, t=None):
+    """The message of s. 11 for the term of z_dom that is smallest at x: the leg, the quantity,
+    its value, and what the user can change."""
+    X = _legs(x)
+    z = domain_terms(params, x)
+    i, k = np.unravel_index(int(np.argmin(z)), z.shape)
+    p_floor, d_lo, d_hi = domain_limits(params)
+    at = "" if t is None else f"t = {t:.9g} s: "
+    if k == 0:
+        pp, pn = legs.chamber_pressures(params, X[i, 0])
+        name, val = ("p_p", pp) if pp <= pn else ("p_n", pn)
+        return (f"{at}leg {i + 1}: chamber pressure {name} = {val:.6g} Pa reached p_floor = "
+                f"{p_floor:.6g} Pa (1 % of p_atm; p_d = {X[i, 0]:.6g} Pa): the load on the leg is "
+                "beyond what its chambers can carry with a fixed mean pressure (docs/model.md 8.4); "
+                "reduce the load, or raise p_m, p_s or A_pn")
+    edge = "lower" if k == 1 else "upper"
+    return (f"{at}leg {i + 1}: leg length d = {X[i, 3]:.6g} m reached the {edge} edge of its range "
+            f"[d_lo, d_hi] = [{d_lo:.6g}, {d_hi:.6g}] m (docs/model.md 11): reduce the load or "
+            "the commanded motion, or change d_min, d_max")
+
+
 def event_indicators(params, x, u=None, F_ext=None, M_ext=None, modes=None):
-    """The 18 event indicators of s. 7.3, index 3 (i-1) + k (k = 0 friction, 1 lower stop,
-    2 upper stop).  Each is positive while the current mode holds.  (u, F_ext, M_ext are
-    accepted for the FMI-like signature; the indicators depend on the per-leg states only.)"""
+    """The 19 event indicators of s. 7.3: index 3 (i-1) + k (k = 0 friction, 1 lower stop,
+    2 upper stop), then z_dom at index 18.  Each is positive while the current mode holds (z_dom:
+    inside the domain).  (u, F_ext, M_ext are accepted for the FMI-like signature; the
+    indicators depend on the per-leg states only.)"""
     if modes is None:
         raise ValueError("event_indicators needs the discrete state (modes)")
     fm = _check_modes(params, modes)
@@ -152,7 +200,7 @@ def event_indicators(params, x, u=None, F_ext=None, M_ext=None, modes=None):
         g[:, 0] = np.where(modes.mode == STUCK, params["F_s0"] - np.abs(F_app), modes.mode * v)
     g[:, 1] = np.where(modes.lower, -x_pos, x_pos)
     g[:, 2] = np.where(modes.upper, x_pos - L, L - x_pos)
-    return g.reshape(-1)
+    return np.r_[g.reshape(-1), domain_indicator(params, x)]
 
 
 def _handle_event(params, x, modes):

@@ -2,6 +2,8 @@
 pneumatics (docs/model.md sections 6-8)."""
 import numpy as np
 
+from . import valve
+
 
 def stroke(params):
     return params["d_max"] - params["d_min"]
@@ -50,14 +52,29 @@ def valve_command(params, u):
 
 
 def pressure_rate(params, p_d, x_pos, x_pos_dot, u):
-    """p_d_dot = eq. 54 - eq. 53:
-    -gamma1 A (p_p/v_p + p_n/v_n) x_pos_dot + gamma1 R_g T_s k_v V (1/v_p + 1/v_n)."""
+    """p_d_dot = eq. 53 - eq. 54 with the valve's mass flows (docs/model.md s. 8):
+    gamma1 R_g T_s (mdot_p/v_p - mdot_n/v_n) - gamma1 A (p_p/v_p + p_n/v_n) x_pos_dot.
+
+    valveModel 1 (mdot_p = -mdot_n = k_v V) is evaluated as eq. 61 writes it,
+    -gamma1 A (p_p/v_p + p_n/v_n) x_pos_dot + gamma1 R_g T_s k_v V (1/v_p + 1/v_n), the
+    pre-valve expression, so that it reproduces the earlier results bit for bit."""
     g1, A = params["gamma1"], params["A_pn"]
     pp, pn = chamber_pressures(params, p_d)
     vp, vn = chamber_volumes(params, x_pos)
     V = valve_command(params, u)
-    return (-g1 * A * (pp / vp + pn / vn) * x_pos_dot
-            + g1 * params["R_g"] * params["T_s"] * params["k_v"] * V * (1.0 / vp + 1.0 / vn))
+    if valve.valve_model(params) == valve.PAPER:
+        return (-g1 * A * (pp / vp + pn / vn) * x_pos_dot
+                + g1 * params["R_g"] * params["T_s"] * params["k_v"] * V * (1.0 / vp + 1.0 / vn))
+    mdot_p, mdot_n, _ = valve.flows(params, pp, pn, V)
+    return (g1 * params["R_g"] * params["T_s"] * (mdot_p / vp - mdot_n / vn)
+            - g1 * A * (pp / vp + pn / vn) * x_pos_dot)
+
+
+def mass_flows(params, p_d, u):
+    """(mdot_p, mdot_n, mdot_s) per leg [kg/s]: into chamber p, into chamber n, drawn from the
+    supply (s. 8.2; valveModel 1: k_v V, -k_v V, k_v |V|)."""
+    pp, pn = chamber_pressures(params, p_d)
+    return valve.flows(params, pp, pn, valve_command(params, u))
 
 
 def piston_acceleration(params, p_d, x_pos, x_pos_dot, F):
@@ -94,11 +111,17 @@ def pressure_rate_slopes(params, p_d, x_pos, x_pos_dot, u):
     pp, pn = chamber_pressures(params, p_d)
     vp, vn = chamber_volumes(params, x_pos)
     V = valve_command(params, u)
-    K = g1 * params["R_g"] * params["T_s"] * params["k_v"]
+    c = g1 * params["R_g"] * params["T_s"]
     d_pd = -g1 * A * (0.5 / vp - 0.5 / vn) * x_pos_dot
-    d_x = (-g1 * A * (-pp * A / vp ** 2 + pn * A / vn ** 2) * x_pos_dot
-           + K * V * (-A / vp ** 2 + A / vn ** 2))
+    d_x = -g1 * A * (-pp * A / vp ** 2 + pn * A / vn ** 2) * x_pos_dot
     d_xd = -g1 * A * (pp / vp + pn / vn)
+    if valve.valve_model(params) == valve.PAPER:
+        d_x = d_x + c * params["k_v"] * V * (-A / vp ** 2 + A / vn ** 2)
+    else:
+        mdot_p, mdot_n, _ = valve.flows(params, pp, pn, V)
+        dmp, dmn = valve.flow_slopes(params, pp, pn, V)       # d mdot_p/d p_p, d mdot_n/d p_n
+        d_pd = d_pd + c * (0.5 * dmp / vp + 0.5 * dmn / vn)   # d p_p/d p_d = 1/2, d p_n/d p_d = -1/2
+        d_x = d_x + c * (-A * mdot_p / vp ** 2 - A * mdot_n / vn ** 2)
     return d_pd, d_x, d_xd
 
 

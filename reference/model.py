@@ -1,7 +1,9 @@
 """The assembled plant: initial state, state derivatives and outputs (docs/model.md ss. 9-11)."""
+import warnings
+
 import numpy as np
 
-from . import legs
+from . import legs, valve
 from .dynamics import gravity_vector, generalized_external_force, leg_accelerations
 from .kinematics import (ModelDomainError, _default_guess, _fk, fk, geometry, ik,
                          jacobian, jacobian_q, joint_angles)
@@ -29,7 +31,10 @@ def initial_state(params, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0)):
 
     Rod forces from the Lagrangian equilibrium J_q^T F + Q_ext - G = 0 (q_dot = q_ddot = 0), i.e.
     F = J_q^-T (G - Q_ext) (identical to F = -J^-T (W_grav + W_ext)).  Raises ValueError naming
-    the leg when x_pos leaves [0, stroke] or a chamber pressure is not positive."""
+    the leg when x_pos leaves [0, stroke] or a chamber pressure is not positive, or naming the
+    parameter when a valve parameter fails the checks of s. 8; warns (RuntimeWarning) when a
+    leg's p_d lies outside the physical valve's envelope |p_d| <= p_s - p_atm (s. 10 step 4)."""
+    valve.check_params(params)
     q0 = _pose0(params)
     d, _, _ = ik(params, q0)
     Jq = jacobian_q(params, q0)
@@ -47,6 +52,13 @@ def initial_state(params, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0)):
         if not (pp[i] > 0.0 and pn[i] > 0.0):
             raise ValueError(f"pose0 unreachable for leg {i + 1}: chamber pressures p_p = {pp[i]:.6g} Pa, "
                              f"p_n = {pn[i]:.6g} Pa must be positive (F = {F[i]:.6g} N)")
+    if valve.valve_model(params) == valve.PHYSICAL:
+        lim = params["p_s"] - params["p_atm"]
+        for i in np.flatnonzero(np.abs(p_d) > lim):
+            warnings.warn(f"leg {i + 1}: p_d = {p_d[i]:.6g} Pa at pose0 exceeds p_s - p_atm = "
+                          f"{lim:.6g} Pa, the valve's envelope (docs/model.md 8.4): the closed valves "
+                          "hold it, but no valve command can hold the leg elsewhere",
+                          RuntimeWarning, stacklevel=2)
     X = np.zeros((N_LEGS, 5))
     X[:, P_D] = p_d
     X[:, X_POS] = x_pos
@@ -155,8 +167,11 @@ def derivatives(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), mode
     return derivatives_and_pose(params, x, u, F_ext, M_ext, pose_guess, modes)[0]
 
 
-def outputs(params, x, modes=None, pose_guess=None):
+def outputs(params, x, modes=None, pose_guess=None, u=None):
     """Dict of every modelDescription output (names and order exactly as in the XML).
+
+    ``u`` (valve voltages, default all 0) enters only the valve's mass flows ``leg[i].mdot_p``,
+    ``leg[i].mdot_n`` and ``mdot_supply`` (s. 8.2); with u = 0 they are 0.
 
     With ``modes``: rod force and friction of the hybrid model, ``leg[i].stuck`` = 1.0 for a
     stuck piston, else 0.0.  With ``modes=None`` (smooth friction, see ``derivatives``) no
@@ -172,6 +187,8 @@ def outputs(params, x, modes=None, pose_guess=None):
     twist = np.linalg.solve(J, d_dot)                       # t = J^-1 d_dot (s. 4)
     pp, pn = legs.chamber_pressures(params, p_d)
     thA, thB = joint_angles(params, q)
+    u = np.zeros(N_LEGS) if u is None else np.broadcast_to(np.asarray(u, dtype=float), (N_LEGS,))
+    mdot_p, mdot_n, mdot_s = legs.mass_flows(params, p_d, u)
     out = {}
     for k, n in enumerate(("x", "y", "z", "alpha", "beta", "gamma")):
         out[f"pose.{n}"] = float(q[k])
@@ -188,6 +205,9 @@ def outputs(params, x, modes=None, pose_guess=None):
         out[pre + "theta_B"] = float(thB[i])
         out[pre + "stuck"] = 1.0 if stuck[i] else 0.0
         out[pre + "F_fr"] = float(F_fr[i])
+        out[pre + "mdot_p"] = float(mdot_p[i])
+        out[pre + "mdot_n"] = float(mdot_n[i])
+    out["mdot_supply"] = float(np.sum(mdot_s))
     names = output_names()
     missing = set(names) - set(out)
     if missing:

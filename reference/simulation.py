@@ -3,10 +3,12 @@
 Within each input interval [t_k, t_k+1) the continuous states are integrated with one of
 scipy's implicit ODE solvers (Radau by default, BDF) -- the very solver objects that
 ``scipy.integrate.solve_ivp`` drives -- while the discrete state (``reference.Modes``: stick-slip
-modes and end-stop contact flags) is held.  The 18 event indicators of s. 7.3 are monitored as
+modes and end-stop contact flags) is held.  The 19 event indicators of s. 7.3 are monitored as
 terminal events with direction -1 (each is positive while its mode holds); at a crossing the
 event is located on the step's dense output, the event iteration of s. 7.4 (``handle_event``) is
-applied and the integration restarts from the event point with the new modes.
+applied and the integration restarts from the event point with the new modes.  The 19th, the
+domain indicator z_dom, is not a mode change: at its root the simulation ends (s. 11) and
+returns what it has, with the reason.
 
 Why our own loop over the solver object rather than ``solve_ivp(events=...)``: solve_ivp returns
 the brentq root, which may lie a few ulps on *either* side of the sign change, and gives no
@@ -40,7 +42,8 @@ from scipy.integrate import DOP853, LSODA, RK23, RK45
 from scipy.optimize import brentq
 
 from . import hybrid
-from .hybrid import _handle_event, event_indicators, initial_modes
+from .hybrid import I_DOM, _handle_event, domain_reason, event_indicators, initial_modes
+from .kinematics import ModelDomainError
 from .model import _rhs, initial_state, ode_jacobian, outputs
 from .params import N_STATES, output_names, state_nominals
 from .solvers import BDFFloor, RadauFloor
@@ -70,9 +73,18 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     stick-slip (2) friction; end-stop contacts are events in both.
 
     Returns {'t': t_grid, 'x': (N, 30), <every output name>: (N,) (including 'leg[i].stuck',
-    0/1), 'events': [(t, leg (1-based), kind), ...] in time order, 'n_events': len(events)},
-    kind in hybrid.EVENT_KINDS.  The state and outputs at t_k are those after any event at t_k
-    that the interval starting there handles first."""
+    0/1), 'events': [(t, leg (1-based), kind), ...] in time order, 'n_events': len(events),
+    'terminated': bool, 't_stop': float, 'reason': str or None}, kind in hybrid.EVENT_KINDS.
+    The state and outputs at t_k are those after any event at t_k that the interval starting
+    there handles first; the valve flows at t_k (k > 0) are those of the input held on
+    [t_k-1, t_k) (as simulate_held reads them before it sets the next input).
+
+    Domain end (docs/model.md s. 11): where the domain indicator z_dom (index 18) reaches 0 the
+    simulation stops there: 'terminated' is True, 't_stop' the root, 'reason' the message (leg,
+    quantity, value, what to change), and 't', 'x' and the outputs hold the grid points before
+    t_stop plus a last row at t_stop.  Likewise when the solver fails because the model cannot
+    be evaluated (a ModelDomainError at every step size down to the solver's minimum): t_stop is
+    the last successful time.  Otherwise 'terminated' is False, 't_stop' = t_grid[-1]."""
     t_grid = np.asarray(t_grid, dtype=float)
     n = len(t_grid)
     if inputs is None:
@@ -98,9 +110,12 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
         raise ValueError(f"x0 must have shape ({N_STATES},)")
     modes = initial_modes(params, x) if modes0 is None else modes0.copy()
     hybrid._check_modes(params, modes)
+    if event_indicators(params, x, modes=modes)[I_DOM] < 0.0:
+        raise ValueError("initial state outside the model's domain: " + domain_reason(params, x))
 
     names = output_names()
-    X = np.empty((n, N_STATES))
+    X = np.empty((n + 1, N_STATES))          # one spare row for a domain end between grid points
+    T = np.empty(n + 1)
     Y = None
     events = []
     # warm start of forward kinematics: the last few (d, pose, J_q); for new leg lengths d the
@@ -130,12 +145,13 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
         cache_q[k], cache_J[k] = q, Jq
         slot[0] = (k + 1) % nc
 
-    def record(k, xk, mk):
+    def record(k, tk, xk, mk, uk):
         nonlocal Y
         X[k] = xk
-        out = outputs(params, xk, mk, pose_guess=guess(xk))
+        T[k] = tk
+        out = outputs(params, xk, mk, pose_guess=guess(xk), u=uk)
         if Y is None:
-            Y = {name: np.empty(n) for name in out}
+            Y = {name: np.empty(n + 1) for name in out}
         q = np.array([out[kk] for kk in POSE_KEYS])
         remember(xk, q, None)
         for name, val in out.items():
@@ -149,7 +165,8 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
 
     # s. 7.4 at t = 0: after initial_modes this is a no-op (nothing is logged)
     x, modes, _ = apply_event(t_grid[0], x, modes)
-    record(0, x, modes)
+    record(0, t_grid[0], x, modes, inputs[0, :6])
+    n_rec, reason, t_stop = n, None, float(t_grid[-1])
     for k in range(n - 1):
         u = inputs[k, :6].copy()
         Fe = inputs[k, 6:9].copy()
@@ -157,7 +174,7 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
         t, t_end = float(t_grid[k]), float(t_grid[k + 1])
         # indicators at the start of the interval: inputs do not enter them, so after the
         # previous interval they normally all hold; a negative one is handled here
-        if np.any(event_indicators(params, x, modes=modes) < 0.0):
+        if np.any(event_indicators(params, x, modes=modes)[:I_DOM] < 0.0):
             x, modes, _ = apply_event(t, x, modes)
         n_ev = 0
         if k == 0:
@@ -166,7 +183,14 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
             m_seg = modes.copy()
 
             def f(tt, xx, m_seg=m_seg):
-                dx, q, Jq = _rhs(params, xx, u, Fe, Me, guess(xx), m_seg)
+                try:
+                    dx, q, Jq = _rhs(params, xx, u, Fe, Me, guess(xx), m_seg)
+                except ModelDomainError as e:
+                    # outside the domain (s. 11) at a trial point: a NaN makes the implicit
+                    # solver's Newton iteration fail, so it retries with a smaller step (as a
+                    # recoverable error makes CVODE do); remembered for a final failure
+                    last_domain_error[0] = str(e)
+                    return np.full(N_STATES, np.nan)
                 remember(xx, q, Jq)
                 return dx
 
@@ -181,7 +205,11 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
                 if method in ("Radau", "BDF"):
                     kw["newton_rate"] = rate_next
             solver = Solver(f, t, x, t_end, rtol=rtol, atol=atol, **kw)
-            hit = _integrate_segment(params, solver, m_seg)
+            last_domain_error = [None]
+            hit = _integrate_segment(params, solver, m_seg, last_domain_error)
+            if hit is not None and hit[0] == "domain":           # s. 11: stop with the reason
+                _, t_stop, x_stop, reason = hit
+                break
             if hit is None:                                      # reached t_end
                 x, t = solver.y.copy(), t_end
                 # the next interval starts with the step size the solver would take next: an
@@ -192,7 +220,7 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
                 rate_next = getattr(solver, "newton_memory", {}).get("rate")
                 break
             h_next = None
-            t_ev, x_ev = hit
+            _, t_ev, x_ev = hit
             x, modes, changed = apply_event(t_ev, x_ev, m_seg)
             if not changed:      # cannot happen: the event point is past the root (see above)
                 raise RuntimeError(f"event at t = {t_ev!r} changed nothing (modes {m_seg})")
@@ -201,26 +229,43 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
             if n_ev > MAX_EVENTS_PER_INTERVAL:
                 raise RuntimeError(f"more than {MAX_EVENTS_PER_INTERVAL} events in "
                                    f"[{t_grid[k]}, {t_end}] (event storm); last: {events[-5:]}")
-        record(k + 1, x, modes)
+        if reason is not None:
+            if t_stop > T[k]:
+                record(k + 1, t_stop, x_stop, modes, u)
+                n_rec = k + 2
+            else:                                # stopped at the start of the interval
+                n_rec = k + 1
+            break
+        record(k + 1, t_grid[k + 1], x, modes, u)
 
-    res = {"t": t_grid.copy(), "x": X}
-    res.update({name: Y[name] for name in names})
-    res.update({name: v for name, v in Y.items() if name not in res})
+    res = {"t": T[:n_rec].copy(), "x": X[:n_rec].copy()}
+    res.update({name: Y[name][:n_rec].copy() for name in names})
+    res.update({name: v[:n_rec].copy() for name, v in Y.items() if name not in res})
     res["events"] = events
     res["n_events"] = len(events)
+    res["terminated"] = reason is not None
+    res["t_stop"] = t_stop
+    res["reason"] = reason
     return res
 
 
-def _integrate_segment(params, solver, modes):
+def _integrate_segment(params, solver, modes, last_domain_error=(None,)):
     """Step ``solver`` to its t_bound with the discrete state ``modes`` held.  Returns None at
-    t_bound, or (t_event, x_event) at the first crossing of an event indicator, with x_event on
-    the far side of the root (the crossing indicator strictly negative)."""
+    t_bound; ("event", t_event, x_event) at the first crossing of a mode indicator, with x_event
+    on the far side of the root (the crossing indicator strictly negative); ("domain", t, x,
+    reason) at the root of z_dom (index 18, s. 11), or at the last successful time when the
+    solver failed on a model that cannot be evaluated (last_domain_error[0] set)."""
     G_old = _G(event_indicators(params, solver.y, modes=modes))
     if np.any(G_old < 0.0):
         raise RuntimeError("segment starts with a violated event indicator")     # see module doc
     while solver.status == "running":
         msg = solver.step()
         if solver.status == "failed":
+            if last_domain_error[0] is not None:
+                # no step size cures it (s. 11): stop at the last successful time
+                return ("domain", float(solver.t), solver.y.copy(),
+                        f"t = {solver.t:.9g} s: the model cannot be evaluated beyond this time "
+                        f"({type(solver).__name__}: {msg}): {last_domain_error[0]}")
             raise RuntimeError(f"{type(solver).__name__} failed at t = {solver.t}: {msg}")
         t_old, t_new, y_new = solver.t_old, solver.t, solver.y
         G_new = _G(event_indicators(params, y_new, modes=modes))
@@ -243,16 +288,21 @@ def _integrate_segment(params, solver, modes):
                  for j in crossed]
         i = int(np.argmin(roots))
         j, tr = int(crossed[i]), float(roots[i])
+        if j == I_DOM:
+            # the domain ends at the root (s. 11): the state there (z_dom = 0 to brentq's
+            # tolerance, still evaluable: min pressure ~ p_floor > 0)
+            xr = y_new.copy() if tr == t_new else dense(tr)
+            return "domain", tr, xr, domain_reason(params, xr, tr)
         # move to the first point past the root where indicator j is strictly negative
         delta = 4 * EPS * max(1.0, abs(tr))
         tb = tr
         while True:
             if tb >= t_new:
-                return t_new, y_new.copy()
+                return "event", t_new, y_new.copy()
             if tb > t_old:
                 xb = dense(tb)
                 if _G(event_indicators(params, xb, modes=modes))[j] < 0.0:
-                    return tb, xb
+                    return "event", tb, xb
             tb = min(tr + delta, t_new)
             delta *= 2.0
     return None

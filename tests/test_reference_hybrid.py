@@ -27,6 +27,13 @@ def P():
     return ref.load_params()
 
 
+@pytest.fixture(scope="module")
+def P1():
+    """The paper valve (valveModel = 1): the analytic breakaway time of breakaway_time() holds
+    for its ideal flow source k_v V only (the physical valve's flow depends on the pressures)."""
+    return ref.load_params(valveModel=1)
+
+
 def stroke(p):
     return p["d_max"] - p["d_min"]
 
@@ -89,8 +96,10 @@ def test_initial_modes_indicators_and_noop_event(P):
     assert np.all(m.mode == ref.STUCK) and not m.lower.any() and not m.upper.any()
     F_app = ref.applied_forces(P, x0, m)
     assert np.max(np.abs(F_app)) < 1e-9
-    g = ref.event_indicators(P, x0, np.zeros(6), np.zeros(3), np.zeros(3), m).reshape(6, 3)
-    assert g.shape == (6, 3)
+    g19 = ref.event_indicators(P, x0, np.zeros(6), np.zeros(3), np.zeros(3), m)
+    assert g19.shape == (19,) and ref.N_INDICATORS == 19
+    assert g19[18] == ref.domain_indicator(P, x0) > 0.0          # z_dom (s. 7.3), inside
+    g = g19[:18].reshape(6, 3)
     assert np.array_equal(g[:, 0], P["F_s0"] - np.abs(F_app))
     assert np.array_equal(g[:, 1], x0[1::5])
     assert np.array_equal(g[:, 2], stroke(P) - x0[1::5])
@@ -205,7 +214,7 @@ def test_handle_event_rules(P):
 
 
 # ----------------------------------------------------------------------------- (a) breakaway
-def test_slow_ramp_breakaway_time_is_analytic(P):
+def test_slow_ramp_breakaway_time_is_analytic(P1):
     """(a) Valve 1 ramps at 1 V/s (held on a 1 ms grid) from rest.  Until the applied force
     reaches F_s0 every piston stays stuck: x_pos bit-identical, x_pos_dot exactly 0, stuck = 1.
     The breakaway is the first event and its time equals the exact staircase integral
@@ -217,9 +226,9 @@ def test_slow_ramp_breakaway_time_is_analytic(P):
     t = np.round(np.arange(0.0, 0.31 + h / 2, h), 12)
     U = np.zeros((len(t), 12))
     U[:, 0] = 1.0 * t
-    x0 = ref.initial_state(P)
-    res = ref.simulate(P, t, U, rtol=1e-9)
-    tb_exact, rate, kappa, I = breakaway_time(P, x0, t, np.clip(U[:, 0], -P["u_max"], P["u_max"]))
+    x0 = ref.initial_state(P1)
+    res = ref.simulate(P1, t, U, rtol=1e-9)
+    tb_exact, rate, kappa, I = breakaway_time(P1, x0, t, np.clip(U[:, 0], -P1["u_max"], P1["u_max"]))
     assert res["events"][0][1:] == (1, "breakaway")
     tb = res["events"][0][0]
     print(f"breakaway t = {tb!r} s, analytic {tb_exact!r} s, diff {tb - tb_exact:.2e} s, "
@@ -237,13 +246,13 @@ def test_slow_ramp_breakaway_time_is_analytic(P):
     assert np.all(X[after][:, 2] > 0.0) and X[-1, 1] > x0[1]
     # on the grid before t_b, F_app = A_pn (p_d - p_d0) is the exact staircase integral A kappa I:
     # rounding of p_d (ulp ~1.5e-11 Pa) accumulated over 300 intervals is < 1e-8 Pa -> 1e-9 N
-    F_app = P["A_pn"] * (X[before, 0] - x0[0])
-    assert np.max(np.abs(F_app - P["A_pn"] * kappa * I[before])) < 1e-9
-    assert np.max(F_app) < P["F_s0"]
+    F_app = P1["A_pn"] * (X[before, 0] - x0[0])
+    assert np.max(np.abs(F_app - P1["A_pn"] * kappa * I[before])) < 1e-9
+    assert np.max(F_app) < P1["F_s0"]
 
 
 # ----------------------------------------------------------------------------- (b) sine
-def test_reversing_sine_stick_slip_pattern(P):
+def test_reversing_sine_stick_slip_pattern(P1):
     """(b) u1 = 1.5 V sin(2 pi 2 Hz t), held on a 2 ms grid, 0.9 s, rtol 1e-8.
     Measured: 28 events (leg 1: 4 breakaways, 3 sticks; legs 2-6 stick and slip as the platform
     moves), shortest spacing of two events of one leg 3.3 ms, runtime ~10 s.
@@ -257,8 +266,8 @@ def test_reversing_sine_stick_slip_pattern(P):
     t = np.round(np.arange(0.0, T + h / 2, h), 12)
     U = np.zeros((len(t), 12))
     U[:, 0] = 1.5 * np.sin(2 * np.pi * f * t)
-    x0 = ref.initial_state(P)
-    res = ref.simulate(P, t, U, rtol=1e-8)
+    x0 = ref.initial_state(P1)
+    res = ref.simulate(P1, t, U, rtol=1e-8)
     ev = res["events"]
     counts = {}
     for _, leg, kind in ev:
@@ -266,7 +275,7 @@ def test_reversing_sine_stick_slip_pattern(P):
     print(f"{res['n_events']} events in {T} s: {sorted(counts.items())}")
     assert res["n_events"] == len(ev)
     assert [e[0] for e in ev] == sorted(e[0] for e in ev)
-    tb_exact = breakaway_time(P, x0, t, U[:, 0])[0]
+    tb_exact = breakaway_time(P1, x0, t, U[:, 0])[0]
     assert ev[0][1:] == (1, "breakaway") and abs(ev[0][0] - tb_exact) < 1e-12
     e1 = leg_events(res, 1)
     kinds = [k for _, k in e1]

@@ -56,7 +56,13 @@ def test_params_are_the_xml_defaults():
     xml = {sv.get("name"): conv[next(iter(sv)).tag](next(iter(sv)).get("start"))
            for sv in root.iter("ScalarVariable") if sv.get("causality") == "parameter"}
     p = ref.load_params()
-    assert p == xml                                    # exact: same strings parsed by float()
+    assert {k: p[k] for k in xml} == xml               # exact: same strings parsed by float()
+    # beyond the XML only the valve's parameters with docs/model.md s. 8's defaults, used when
+    # the XML predates the valve (none once it declares them)
+    fallback = {"valveModel": 2, "p_s": 7.0e5, "p_atm": 1.0e5, "C_v": 8.0817e-9, "b_cr": 0.3,
+                "r_lam": 0.999, "rho_0": 1.185, "T_0": 293.15}
+    assert set(p) - set(xml) <= set(fallback)
+    assert all(p[k] == v for k, v in fallback.items())   # the XML's starts are model.md's numbers
     q = ref.load_params(**{"pose0.z": 0.65}, c_B_3=0.01)
     assert q["pose0.z"] == 0.65 and q["c_B[3]"] == 0.01 and q["r_A"] == xml["r_A"]
     with pytest.raises(KeyError):
@@ -67,7 +73,11 @@ def test_output_names_match_xml(P0):
     out = ref.outputs(P0, ref.initial_state(P0))
     root = ET.parse(MD).getroot()
     names = [sv.get("name") for sv in root.iter("ScalarVariable") if sv.get("causality") == "output"]
-    assert list(out) == names
+    # the XML's outputs first, in its order; beyond them only the valve's flows (s. 8.2) while
+    # the XML predates them
+    assert list(out)[:len(names)] == names
+    valve_out = {f"leg[{i}].{n}" for i in range(1, 7) for n in ("mdot_p", "mdot_n")} | {"mdot_supply"}
+    assert set(out) - set(names) <= valve_out
 
 
 # ----------------------------------------------------------------------------- kinematics
@@ -431,8 +441,10 @@ def test_friction_smooth_model(P0):
         assert abs(legs.friction_slope(P0, vv) - fd) <= 1e-5 * abs(fd)
 
 
-def test_pneumatics_is_eq61(P0):
-    """p_d_dot = (a - b) x_pos_dot + (c - d) V with eq. 61's a, b, c, d (exact to rounding)."""
+def test_pneumatics_is_eq61():
+    """valveModel = 1 (the paper's ideal source): p_d_dot = (a - b) x_pos_dot + (c - d) V with
+    eq. 61's a, b, c, d (exact to rounding)."""
+    P0 = ref.load_params(valveModel=1)
     rng = np.random.default_rng(12)
     g1, A, K = P0["gamma1"], P0["A_pn"], P0["k_v"] * P0["gamma1"] * P0["R_g"] * P0["T_s"]
     for _ in range(10):
@@ -557,7 +569,8 @@ def test_simulate_valve_step_and_tolerance_convergence(P0):
     inputs[:, 0] = 2.0
     r1 = ref.simulate(P0, t, inputs, rtol=1e-8)
     r2 = ref.simulate(P0, t, inputs, rtol=1e-10)
-    assert set(r1) == {"t", "x", "events", "n_events"} | set(ref.output_names())
+    assert set(r1) >= {"t", "x", "events", "n_events", "terminated", "t_stop", "reason"} | set(ref.output_names())
+    assert r1["terminated"] is False and r1["reason"] is None and r1["t_stop"] == t[-1]
     assert r1["x"].shape == (4, 30) and np.all(r1["t"] == t)
     assert r1["leg[1].p_p"][-1] > r1["leg[1].p_p"][0] + 1e3
     assert r1["leg[1].d"][-1] > r1["leg[1].d"][0] + 1e-5
