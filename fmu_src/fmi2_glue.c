@@ -64,6 +64,9 @@ typedef struct {
     fmi2Type type;
     int log_on[LOG_NCAT];
     SP_Integrator *integ; /* Co-Simulation only */
+    /* Co-Simulation: the trajectory reached the end of the model's domain (docs/model.md 11);
+     * fmi2Terminated is true until the state is set back (fmi2SetFMUstate) or reset */
+    int terminated;
     State st;
 } Instance;
 
@@ -86,7 +89,7 @@ static void log_msg(Instance *S, fmi2Status status, int cat, const char *fmt, ..
 
 static void log_msg(Instance *S, fmi2Status status, int cat, const char *fmt, ...) {
     if (!S->logger || !(S->log_on[cat] || S->log_on[LOG_ALL])) return;
-    char raw[512], buf[1024];
+    char raw[1200], buf[2400];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(raw, sizeof raw, fmt, ap);
@@ -115,7 +118,7 @@ static fmi2Status fail(Instance *S, fmi2Status st, const char *fn, const char *f
     SP_PRINTF(4, 5);
 
 static fmi2Status fail(Instance *S, fmi2Status st, const char *fn, const char *fmt, ...) {
-    char buf[480];
+    char buf[1024];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
@@ -334,6 +337,9 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     fmi2Status st = ensure_eval(S, "fmi2ExitInitializationMode");
     if (st != fmi2OK) return fmi2Error;
     S->st.mode = S->type == fmi2CoSimulation ? MODE_STEP : MODE_EVENT;
+    SP_Msg warn;
+    if (sp_envelope_warning(&S->st.P, &S->st.IP, S->st.x, &warn))
+        log_msg(S, fmi2Warning, LOG_WARNING, "fmi2ExitInitializationMode: %s", warn.text);
     log_msg(S, fmi2OK, LOG_EVENTS, "initialised at rest at pose0 (%g, %g, %g, %g, %g, %g)",
             S->st.P.pose0[0], S->st.P.pose0[1], S->st.P.pose0[2], S->st.P.pose0[3], S->st.P.pose0[4],
             S->st.P.pose0[5]);
@@ -351,6 +357,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
     BEGIN("fmi2Reset", MODE_ANY)
     S->st.mode = MODE_INSTANTIATED;
     S->st.time = 0.0;
+    S->terminated = 0;
     set_start_values(S);
     return fmi2OK;
 }
@@ -513,7 +520,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
  *   | i32 fmuType | fields (below) | u32 FNV-1a checksum of everything before it          */
 
 #define FMUSTATE_MAGIC 0x53504653u /* "SPFS" */
-#define FMUSTATE_VERSION 1u
+#define FMUSTATE_VERSION 2u /* 2: valveModel */
 
 typedef struct {
     unsigned magic;
@@ -541,6 +548,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     Snapshot *snap = as_snapshot(FMUstate);
     if (!snap) return fail(S, fmi2Error, "fmi2SetFMUstate", "not a state of this FMU");
     S->st = snap->st;
+    S->terminated = 0;
     return fmi2OK;
 }
 
@@ -612,6 +620,7 @@ static void fields(Bytes *b, State *st, int dir) {
     double *pp = (double *)&st->P;
     for (size_t k = 0; k < N_PARAM_DOUBLES; k++) F64(pp[k]);
     I32(st->IP.frictionModel);
+    I32(st->IP.valveModel);
     double *pi = (double *)&st->in;
     for (size_t k = 0; k < sizeof(SP_Inputs) / sizeof(double); k++) F64(pi[k]);
     for (int i = 0; i < SP_NLEGS; i++) {
@@ -831,6 +840,14 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     if (n > 0 || states_changed) S->st.ev_valid = 0;
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
+    if (sp_domain_indicator(&S->st.P, S->st.x) <= SP_DOMAIN_END_TOL) {
+        /* the state event of z_dom: the end of the model's domain (docs/model.md 11) */
+        SP_Msg why;
+        sp_domain_reason(&S->st.P, S->st.x, &why);
+        log_msg(S, fmi2Warning, LOG_WARNING, "fmi2NewDiscreteStates: t = %.9g s: %s; the FMU requests "
+                "the end of the simulation (terminateSimulation)", S->st.time, why.text);
+        info->terminateSimulation = fmi2True;
+    }
     info->nominalsOfContinuousStatesChanged = fmi2False;
     info->valuesOfContinuousStatesChanged = states_changed ? fmi2True : fmi2False;
     info->nextEventTimeDefined = fmi2False;
@@ -932,9 +949,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         return fail(S, fmi2Error, fn, "currentCommunicationPoint %.17g is not the FMU's time %.17g", t, S->st.time);
     SP_ModelRef m = {&S->st.P, &S->st.IP, &S->st.G, &S->st.in, &S->st.M, &S->st.fk, SP_STATE_NOMINALS,
                      log_change, S};
+    if (S->terminated)
+        return fail(S, fmi2Discard, fn, "the simulation ended at t = %.9g s (the end of the model's domain, "
+                    "logged then; fmi2Terminated is true): call fmi2Terminate, or set an earlier FMU state", S->st.time);
     SP_Msg msg;
     int n_events = 0;
-    if (sp_integrate(S->integ, &m, &S->st.solver, S->st.x, S->st.time, t + h, &n_events, &msg) != SP_OK)
+    SP_Status ist = sp_integrate(S->integ, &m, &S->st.solver, S->st.x, S->st.time, t + h, &n_events, &msg);
+    if (ist == SP_END) {
+        S->terminated = 1; /* no smaller step cures it: a master must stop (docs/model.md 11) */
+        return fail(S, fmi2Discard, fn, "the simulation ends at t = %.9g s, the last successful time "
+                    "(fmi2Terminated is true): %s", S->st.time, msg.text);
+    }
+    if (ist != SP_OK)
         return fail(S, fmi2Discard, fn, "step from t = %.9g s by %g s not done, the FMU stays at t = %.9g s: %s",
                     S->st.time, h, S->st.time, msg.text);
     S->st.time = t + h;
@@ -997,7 +1023,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     BEGIN("fmi2GetBooleanStatus", MODE_AFTER_INST)
     if (!value) return fail(S, fmi2Error, "fmi2GetBooleanStatus", "NULL argument");
     if (s != fmi2Terminated) return fmi2Discard;
-    *value = fmi2False;
+    *value = S->terminated ? fmi2True : fmi2False;
     return fmi2OK;
 }
 

@@ -18,7 +18,8 @@ import xml.etree.ElementTree as ET
 
 STATES = ["p_d", "x_pos", "x_pos_dot", "d", "d_dot"]
 POSE = ["x", "y", "z", "alpha", "beta", "gamma"]
-LEG_OUTPUTS = ["F", "p_p", "p_n", "theta_A", "theta_B", "F_fr"]
+LEG_OUTPUTS = ["F", "p_p", "p_n", "theta_A", "theta_B", "F_fr", "mdot_p", "mdot_n"]
+SCALAR_OUTPUTS = ["mdot_supply"]
 
 
 def fail(msg):
@@ -62,6 +63,8 @@ def classify(name, causality, vtype):
         m = re.fullmatch(r"(vel|omega)\[(\d)\]", name)
         if m:
             return "SP_VK_OUTPUT", f"offsetof(SP_Outputs, {m.group(1)}[{int(m.group(2)) - 1}])"
+        if name in SCALAR_OUTPUTS:
+            return "SP_VK_OUTPUT", f"offsetof(SP_Outputs, {name})"
         fail(f"output {name} has no place in SP_Outputs")
     if causality == "parameter":
         m = re.fullmatch(r"cs\.(rtol|atol|h_max)", name)

@@ -129,6 +129,16 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         }
         realtype tret = t;
         int flag = CVode(I->cvode, t1, I->y, &tret, CV_NORMAL);
+        if (flag < 0 && I->rhs_status != SP_OK &&
+            (flag == CV_RHSFUNC_FAIL || flag == CV_FIRST_RHSFUNC_ERR || flag == CV_REPTD_RHSFUNC_ERR ||
+             flag == CV_UNREC_RHSFUNC_ERR || flag == CV_RTFUNC_FAIL)) {
+            /* the model cannot be evaluated even with CVODE's smallest steps: the trajectory has
+             * left the model's domain (docs/model.md 11), which no smaller step cures */
+            snprintf(msg->text, sizeof msg->text, "the model cannot be evaluated beyond t = %.9g s: %.200s",
+                     (double)tret, I->rhs_msg.text);
+            st = SP_END;
+            break;
+        }
         if (flag < 0) {
             if (I->rhs_status != SP_OK)
                 snprintf(msg->text, sizeof msg->text, "CVODE failed at t = %.9g s: %.160s (%.100s)", (double)tret,
@@ -141,6 +151,14 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         }
         memcpy(x, NV_DATA_S(I->y), SP_NSTATES * sizeof(double));
         t = (flag == CV_ROOT_RETURN) ? (double)tret : t1;
+        if (flag == CV_ROOT_RETURN && sp_domain_indicator(m->P, x) <= SP_DOMAIN_END_TOL) {
+            /* z_dom reached 0: the end of the model's domain (docs/model.md 7.3, 11) */
+            SP_Msg reason;
+            sp_domain_reason(m->P, x, &reason);
+            snprintf(msg->text, sizeof msg->text, "at t = %.9g s, %.280s", t, reason.text);
+            st = SP_END;
+            break;
+        }
         if (flag == CV_ROOT_RETURN) {
             if (++*n_events > SP_MAX_EVENTS_PER_STEP) {
                 snprintf(msg->text, sizeof msg->text,

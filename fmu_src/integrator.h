@@ -38,7 +38,9 @@ void sp_integrator_free(SP_Integrator *I);
 
 /* Integrates x from t0 to exactly t1, handling every state event inside. On failure x, the
  * modes and the FK warm start are those of t0 again, and msg says why. *n_events counts the
- * roots handled. */
+ * roots handled. SP_END: the trajectory reached the end of the model's domain (the domain indicator
+ * reached 0, or the model could not be evaluated even with the smallest steps), which no smaller
+ * communication step cures; any other failure may be cured by a smaller step. */
 SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp,
                        double x[SP_NSTATES], double t0, double t1, int *n_events, SP_Msg *msg);
 

@@ -65,6 +65,16 @@ SP_Status sp_check_params(const SP_Params *P, SP_Msg *msg) {
     REQUIRE(P->T_s > 0, "T_s", "the temperature must be > 0 K");
     REQUIRE(P->k_v >= 0, "k_v", "the valve gain must be >= 0");
     REQUIRE(P->u_max > 0, "u_max", "the valve saturation must be > 0");
+    REQUIRE(P->p_atm > 0, "p_atm", "the ambient (exhaust) pressure must be > 0 (absolute)");
+    REQUIRE(P->p_s > P->p_atm, "p_s", "the supply pressure must be greater than p_atm");
+    REQUIRE(P->p_m > P->p_atm && P->p_m < P->p_s, "p_m",
+            "the mean chamber pressure must lie between p_atm and p_s (docs/model.md 8.4)");
+    REQUIRE(P->C_v >= 0, "C_v", "the sonic conductance must be >= 0");
+    REQUIRE(P->b_cr >= 0 && P->b_cr < 1, "b_cr", "the critical pressure ratio must lie in [0, 1)");
+    REQUIRE(P->r_lam > P->b_cr && P->r_lam < 1, "r_lam",
+            "the start of the laminar region must lie in (b_cr, 1)");
+    REQUIRE(P->rho_0 > 0, "rho_0", "the reference density must be > 0");
+    REQUIRE(P->T_0 > 0, "T_0", "the reference temperature must be > 0 K");
     REQUIRE(P->b >= 0, "b", "the viscous friction coefficient must be >= 0");
     REQUIRE(P->F_c0 >= 0, "F_c0", "the Coulomb friction force must be >= 0");
     REQUIRE(P->F_s0 >= P->F_c0, "F_s0", "the static friction force must be >= F_c0");
@@ -251,7 +261,125 @@ SP_Status sp_check_int_params(const SP_IntParams *IP, SP_Msg *msg) {
                 IP->frictionModel);
         return SP_BAD_PARAM;
     }
+    if (IP->valveModel != SP_VALVE_PAPER && IP->valveModel != SP_VALVE_PHYSICAL) {
+        set_msg(msg, "invalid parameter valveModel: %d is not 1 (paper) or 2 (physical)",
+                IP->valveModel);
+        return SP_BAD_PARAM;
+    }
     return SP_OK;
+}
+
+/* ---- valve (docs/model.md 8.1-8.2; replaces the ideal source k_v u of eqs. 53-54) --------- */
+
+/* Phi(p_up, p_dn) = p_up psi(p_dn / p_up), p_up >= p_dn > 0 (8.1). */
+static double orifice_phi(const SP_Params *P, double p_up, double p_dn) {
+    double r = p_dn / p_up, b = P->b_cr;
+    if (r <= b) return p_up; /* choked */
+    if (r < P->r_lam) {      /* subsonic ellipse */
+        double e = (r - b) / (1 - b);
+        return p_up * sqrt(1 - e * e);
+    }
+    double e = (P->r_lam - b) / (1 - b); /* laminar: linear in the pressure drop */
+    return sqrt(1 - e * e) / (1 - P->r_lam) * (p_up - p_dn);
+}
+
+double sp_orifice_flow(const SP_Params *P, double p_1, double p_2) {
+    double K = P->C_v * P->rho_0 * sqrt(P->T_0 / P->T_s);
+    return p_1 >= p_2 ? K * orifice_phi(P, p_1, p_2) : -K * orifice_phi(P, p_2, p_1);
+}
+
+void sp_valve_flows(const SP_Params *P, const SP_IntParams *IP, double u, double p_p, double p_n,
+                    double *mdot_p, double *mdot_n, double *mdot_s) {
+    double V = u > P->u_max ? P->u_max : (u < -P->u_max ? -P->u_max : u);
+    if (IP->valveModel == SP_VALVE_PAPER) { /* eqs. 53-54 as printed */
+        *mdot_p = P->k_v * V;
+        *mdot_n = -P->k_v * V;
+        *mdot_s = P->k_v * fabs(V);
+        return;
+    }
+    double a = fabs(V) / P->u_max; /* opening of the 5/3 valve, closed centre */
+    if (V >= 0) {
+        *mdot_s = a * sp_orifice_flow(P, P->p_s, p_p);
+        *mdot_p = *mdot_s;
+        *mdot_n = -a * sp_orifice_flow(P, p_n, P->p_atm);
+    } else {
+        *mdot_s = a * sp_orifice_flow(P, P->p_s, p_n);
+        *mdot_n = *mdot_s;
+        *mdot_p = -a * sp_orifice_flow(P, p_p, P->p_atm);
+    }
+}
+
+/* ---- domain of the model (docs/model.md 7.3, 11) --------------------------------------- */
+
+#define SP_P_FLOOR_FRACTION 0.01 /* p_floor = 1 % of p_atm */
+
+/* z_dom of one leg: which = 0 chamber pressure, 1 leg length */
+static double leg_domain(const SP_Params *P, const double x[SP_NSTATES], int i, int *which) {
+    double stroke = P->d_max - P->d_min, p_d = x[SP_IDX(i, SP_K_P_D)], d = x[SP_IDX(i, SP_K_D)];
+    double p_min = fmin(P->p_m + p_d / 2, P->p_m - p_d / 2);
+    double zp = (p_min - SP_P_FLOOR_FRACTION * P->p_atm) / P->p_atm;
+    double zd = fmin(d - (P->d_min - SP_D_MARGIN * stroke), (P->d_max + SP_D_MARGIN * stroke) - d) / stroke;
+    *which = zd < zp;
+    return fmin(zp, zd);
+}
+
+double sp_domain_indicator(const SP_Params *P, const double x[SP_NSTATES]) {
+    double z = INFINITY;
+    int which;
+    for (int i = 0; i < SP_NLEGS; i++) z = fmin(z, leg_domain(P, x, i, &which));
+    return z;
+}
+
+void sp_domain_reason(const SP_Params *P, const double x[SP_NSTATES], SP_Msg *msg) {
+    int leg = 0, which = 0;
+    double z = INFINITY;
+    for (int i = 0; i < SP_NLEGS; i++) {
+        int w;
+        double zi = leg_domain(P, x, i, &w);
+        if (zi < z) z = zi, leg = i, which = w;
+    }
+    double p_d = x[SP_IDX(leg, SP_K_P_D)], d = x[SP_IDX(leg, SP_K_D)];
+    double stroke = P->d_max - P->d_min;
+    if (which == 0)
+        set_msg(msg,
+                "end of the model's domain: leg %d chamber pressure %s fell to %.4g Pa (1 %% of p_atm; "
+                "p_d = %.6g Pa). The load on this leg (about A_pn p_d = %.5g N) exceeds what the "
+                "chambers can carry: the valve holds |F| <= A_pn (p_s - p_atm) = %.5g N, the closed "
+                "chambers |F| < 2 A_pn p_m = %.5g N (docs/model.md 8.4). Reduce the payload or the "
+                "external wrench, or raise p_s, p_m or A_pn",
+                leg + 1, p_d > 0 ? "p_n" : "p_p", P->p_m - fabs(p_d) / 2, p_d, P->A_pn * p_d,
+                P->A_pn * (P->p_s - P->p_atm), 2 * P->A_pn * P->p_m);
+    else
+        set_msg(msg,
+                "end of the model's domain: leg %d length d = %.6g m reached the edge of its physical "
+                "range [%.6g, %.6g] m (the rod is deformed by %.4g m beyond the stroke). Reduce the "
+                "load or raise k_rod",
+                leg + 1, d, P->d_min - SP_D_MARGIN * stroke, P->d_max + SP_D_MARGIN * stroke,
+                d < P->d_min ? P->d_min - d : d - P->d_max);
+}
+
+int sp_envelope_warning(const SP_Params *P, const SP_IntParams *IP, const double x[SP_NSTATES],
+                        SP_Msg *msg) {
+    if (IP->valveModel != SP_VALVE_PHYSICAL) return 0;
+    double mean = (P->p_s + P->p_atm) / 2;
+    if (fabs(P->p_m - mean) > 0.01 * mean) {
+        set_msg(msg,
+                "p_m = %.6g Pa is not the mean of p_s and p_atm (%.6g Pa): with a saturated valve the "
+                "chamber pressures cannot reach p_s and p_atm together (docs/model.md 8.4)",
+                P->p_m, mean);
+        return 1;
+    }
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double p_d = x[SP_IDX(i, SP_K_P_D)];
+        if (fabs(p_d) > P->p_s - P->p_atm) {
+            set_msg(msg,
+                    "leg %d needs p_d = %.6g Pa to hold its load at pose0, beyond what the valve can "
+                    "hold (p_s - p_atm = %.6g Pa): outside the envelope of docs/model.md 8.4",
+                    i + 1, p_d, P->p_s - P->p_atm);
+            return 1;
+        }
+    }
+    return 0;
 }
 
 double sp_applied_force(const SP_Params *P, const SP_Modes *M, int i, const double x[SP_NSTATES]) {
@@ -448,6 +576,7 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
     const double *v = t, *w = t + 3;
 
     /* Legs: pneumatics (eqs. 53-54, 60), rod force, friction (eqs. 48-52), piston (eq. 55). */
+    double mdot_supply = 0.0;
     for (int i = 0; i < SP_NLEGS; i++) {
         int stick_slip = IP->frictionModel == SP_FRICTION_STICK_SLIP;
         int stuck = stick_slip && M->slip[i] == 0;
@@ -467,9 +596,8 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
                     v_p > 0 ? "v_n" : "v_p", xp);
             return SP_DOMAIN;
         }
-        double V = in->u[i];
-        if (V > P->u_max) V = P->u_max;
-        if (V < -P->u_max) V = -P->u_max;
+        double mdot_p, mdot_n, mdot_s;
+        sp_valve_flows(P, IP, in->u[i], p_p, p_n, &mdot_p, &mdot_n, &mdot_s);
         double F = P->k_rod * (P->d_min + xp - d[i]) + P->c_rod * (xpd - d_dot[i]);
         double Fstop = sp_end_stop(P, M->lower[i], M->upper[i], xp, xpd);
         /* event indicators (7.3): positive while the mode holds */
@@ -479,8 +607,13 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
         else ev->z[3 * i] = M->slip[i] * xpd;
         ev->z[3 * i + 1] = M->lower[i] ? -xp : xp;
         ev->z[3 * i + 2] = M->upper[i] ? xp - stroke : stroke - xp;
+        /* eq. 54 minus eq. 53 with the valve's mass flows (docs/model.md 8); with valveModel 1,
+         * mdot_p = -mdot_n = k_v V and this is exactly the paper's (and eq. 61's) expression */
         ev->dx[SP_IDX(i, SP_K_P_D)] = -P->gamma1 * P->A_pn * (p_p / v_p + p_n / v_n) * xpd +
-                                     P->gamma1 * P->R_g * P->T_s * P->k_v * V * (1 / v_p + 1 / v_n);
+                                     P->gamma1 * P->R_g * P->T_s * (mdot_p / v_p - mdot_n / v_n);
+        ev->out.mdot_p[i] = mdot_p;
+        ev->out.mdot_n[i] = mdot_n;
+        mdot_supply += mdot_s;
         ev->dx[SP_IDX(i, SP_K_X_POS)] = xpd;
         if (stuck) {
             ev->x_pos_ddot[i] = 0.0; /* stuck: friction balances the applied force (eq. 51) */
@@ -497,6 +630,9 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
         ev->out.p_p[i] = p_p;
         ev->out.p_n[i] = p_n;
     }
+
+    ev->out.mdot_supply = mdot_supply;
+    ev->z[SP_EV_DOMAIN] = sp_domain_indicator(P, x);
 
     /* Platform: Newton-Euler about the reference point (docs/model.md section 5). */
     double W[6], r_c[3];

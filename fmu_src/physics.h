@@ -14,7 +14,8 @@
 
 #define SP_NLEGS 6
 #define SP_NSTATES 30 /* per leg: p_d, x_pos, x_pos_dot, d, d_dot */
-#define SP_NEVENTS 18 /* per leg: friction, lower end stop, upper end stop (docs/model.md 7.3) */
+#define SP_NEVENTS 19 /* per leg: friction, lower end stop, upper end stop; then the domain (docs/model.md 7.3) */
+#define SP_EV_DOMAIN 18 /* index of the domain indicator z_dom */
 
 /* State index of quantity k (SP_K_*) of leg i (0-based), docs/model.md section 9. */
 #define SP_IDX(i, k) (5 * (i) + (k))
@@ -32,13 +33,16 @@ typedef struct {
     double k_rod, c_rod, k_stop, c_stop;        /* rod compliance, end stops */
     double theta_A_max, theta_B_max;            /* joint limits, eqs. 5, 9 */
     double pose0[6];                            /* initial pose x, y, z, alpha, beta, gamma */
+    double p_s, p_atm, C_v, b_cr, r_lam, rho_0, T_0; /* valve, ISO 6358 (docs/model.md 8.1-8.2) */
 } SP_Params;
 
 /* Integer parameters of modelDescription.xml (checked like SP_Params). */
 typedef struct {
     int frictionModel; /* SP_FRICTION_SMOOTH or SP_FRICTION_STICK_SLIP */
+    int valveModel;    /* SP_VALVE_PAPER or SP_VALVE_PHYSICAL */
 } SP_IntParams;
 enum { SP_FRICTION_SMOOTH = 1, SP_FRICTION_STICK_SLIP = 2 };
+enum { SP_VALVE_PAPER = 1, SP_VALVE_PHYSICAL = 2 };
 
 /* Discrete state of the hybrid model (docs/model.md section 7). */
 typedef struct {
@@ -71,6 +75,8 @@ typedef struct {
     double omega[3]; /* angular velocity, base frame [rad/s] */
     double F[SP_NLEGS], p_p[SP_NLEGS], p_n[SP_NLEGS], theta_A[SP_NLEGS], theta_B[SP_NLEGS];
     double F_fr[SP_NLEGS]; /* friction force on the piston, opposing positive x_pos_dot */
+    double mdot_p[SP_NLEGS], mdot_n[SP_NLEGS]; /* valve mass flow into chamber p, n [kg/s] */
+    double mdot_supply;    /* total mass flow drawn from the supply [kg/s] */
 } SP_Outputs;
 
 /* Joint positions from the parameters (eqs. 2-8). */
@@ -94,12 +100,14 @@ typedef enum {
     SP_UNREACHABLE, /* pose0 cannot be reached, or is not an equilibrium inside the stroke */
     SP_DOMAIN,      /* a state is outside the physical domain of the model */
     SP_FK_FAIL,     /* forward kinematics did not converge */
-    SP_SINGULAR     /* the Jacobian or the mass matrix is singular */
+    SP_SINGULAR,    /* the Jacobian or the mass matrix is singular */
+    SP_END          /* the trajectory reached the end of the model's domain: no smaller step cures it
+                       (docs/model.md 11) */
 } SP_Status;
 
 /* Room for one diagnostic message. */
 typedef struct {
-    char text[320];
+    char text[512];
 } SP_Msg;
 
 /* Warm start of forward kinematics: the last converged pose (per instance, never global). */
@@ -145,6 +153,22 @@ void sp_initial_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NS
  * changes. */
 int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M,
                     SP_ModeChange changes[SP_MAX_CHANGES], int *states_changed);
+/* Valve mass flows into chamber p and n for command u at chamber pressures p_p, p_n
+ * (docs/model.md 8.1-8.2; valveModel 1: the paper's ideal source); *mdot_s: drawn from the supply. */
+void sp_valve_flows(const SP_Params *P, const SP_IntParams *IP, double u, double p_p, double p_n,
+                    double *mdot_p, double *mdot_n, double *mdot_s);
+/* ISO 6358 orifice: mass flow from port 1 to port 2 at full opening (8.1), signed. */
+double sp_orifice_flow(const SP_Params *P, double p_1, double p_2);
+/* Domain indicator z_dom of the states (7.3): > 0 inside the model's domain. */
+double sp_domain_indicator(const SP_Params *P, const double x[SP_NSTATES]);
+/* Why z_dom reached 0 at x: leg, quantity and what the user can change (11). */
+void sp_domain_reason(const SP_Params *P, const double x[SP_NSTATES], SP_Msg *msg);
+/* z_dom at or below this ends the simulation (the state at a located root, to rounding). */
+#define SP_DOMAIN_END_TOL 1e-6
+/* Warnings about the operating envelope at the initial state x (8.4): returns 1 and a message if
+ * p_m is not the mean of p_s and p_atm or a leg needs more than the valve can hold. */
+int sp_envelope_warning(const SP_Params *P, const SP_IntParams *IP, const double x[SP_NSTATES],
+                        SP_Msg *msg);
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                   const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                   SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);

@@ -9,7 +9,7 @@
   license="BSD-2-Clause"
   generationTool="hand-maintained"
   variableNamingConvention="structured"
-  numberOfEventIndicators="18">
+  numberOfEventIndicators="19">
   <ModelExchange
     modelIdentifier="StewartPneumatic"
     canNotUseMemoryManagementFunctions="true"
@@ -53,6 +53,8 @@
     <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
     <Unit name="kg"><BaseUnit kg="1"/></Unit>
     <Unit name="kg.m2"><BaseUnit kg="1" m="2"/></Unit>
+    <Unit name="kg/s"><BaseUnit kg="1" s="-1"/></Unit>
+    <Unit name="kg/m3"><BaseUnit kg="1" m="-3"/></Unit>
     <Unit name="kg/(s.V)"><BaseUnit m="-2" s="2" A="1"/></Unit>
     <Unit name="m"><BaseUnit m="1"/></Unit>
     <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
@@ -62,6 +64,7 @@
     <Unit name="rad"><BaseUnit rad="1"/></Unit>
     <Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>
     <Unit name="s"><BaseUnit s="1"/></Unit>
+    <Unit name="m3/(s.Pa)"><BaseUnit kg="-1" m="4" s="1"/></Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Events: initialisation, stick-slip transitions, end-stop contacts"/>
@@ -757,6 +760,90 @@
     <ScalarVariable name="cs.h_max" valueReference="352" description="Co-Simulation: largest internal step of the embedded solver (0: unlimited)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" start="0.0"/>
     </ScalarVariable>
+    <!-- index 172 -->
+    <ScalarVariable name="valveModel" valueReference="342" description="Valve model: 1 = the paper's ideal flow source k_v u (eqs. 53-54 as printed), 2 = physical 5/3 proportional valve with ISO 6358 orifices (docs/model.md 8)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" max="2" start="2"/>
+    </ScalarVariable>
+    <!-- index 173 -->
+    <ScalarVariable name="p_s" valueReference="360" description="Supply pressure, absolute (valveModel = 2)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Pa" start="700000.0"/>
+    </ScalarVariable>
+    <!-- index 174 -->
+    <ScalarVariable name="p_atm" valueReference="361" description="Ambient (exhaust) pressure, absolute" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Pa" start="100000.0"/>
+    </ScalarVariable>
+    <!-- index 175 -->
+    <ScalarVariable name="C_v" valueReference="362" description="Sonic conductance of each valve path at full opening, ISO 6358 (default: the small-signal gain of k_v at the home pose, docs/model.md 8.3)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m3/(s.Pa)" start="8.0817117e-09"/>
+    </ScalarVariable>
+    <!-- index 176 -->
+    <ScalarVariable name="b_cr" valueReference="363" description="Critical pressure ratio of the valve, ISO 6358" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="0.3"/>
+    </ScalarVariable>
+    <!-- index 177 -->
+    <ScalarVariable name="r_lam" valueReference="364" description="Pressure ratio above which the valve flow is laminar (linear in the pressure drop)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" start="0.999"/>
+    </ScalarVariable>
+    <!-- index 178 -->
+    <ScalarVariable name="rho_0" valueReference="365" description="Reference density of air, ISO 8778" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg/m3" start="1.185"/>
+    </ScalarVariable>
+    <!-- index 179 -->
+    <ScalarVariable name="T_0" valueReference="366" description="Reference temperature, ISO 8778" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="K" start="293.15"/>
+    </ScalarVariable>
+    <!-- index 180 -->
+    <ScalarVariable name="leg[1].mdot_p" valueReference="227" description="Valve mass flow into chamber p of leg 1" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 181 -->
+    <ScalarVariable name="leg[1].mdot_n" valueReference="228" description="Valve mass flow into chamber n of leg 1" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 182 -->
+    <ScalarVariable name="leg[2].mdot_p" valueReference="237" description="Valve mass flow into chamber p of leg 2" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 183 -->
+    <ScalarVariable name="leg[2].mdot_n" valueReference="238" description="Valve mass flow into chamber n of leg 2" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 184 -->
+    <ScalarVariable name="leg[3].mdot_p" valueReference="247" description="Valve mass flow into chamber p of leg 3" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 185 -->
+    <ScalarVariable name="leg[3].mdot_n" valueReference="248" description="Valve mass flow into chamber n of leg 3" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 186 -->
+    <ScalarVariable name="leg[4].mdot_p" valueReference="257" description="Valve mass flow into chamber p of leg 4" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 187 -->
+    <ScalarVariable name="leg[4].mdot_n" valueReference="258" description="Valve mass flow into chamber n of leg 4" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 188 -->
+    <ScalarVariable name="leg[5].mdot_p" valueReference="267" description="Valve mass flow into chamber p of leg 5" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 189 -->
+    <ScalarVariable name="leg[5].mdot_n" valueReference="268" description="Valve mass flow into chamber n of leg 5" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 190 -->
+    <ScalarVariable name="leg[6].mdot_p" valueReference="277" description="Valve mass flow into chamber p of leg 6" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 191 -->
+    <ScalarVariable name="leg[6].mdot_n" valueReference="278" description="Valve mass flow into chamber n of leg 6" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
+    <!-- index 192 -->
+    <ScalarVariable name="mdot_supply" valueReference="212" description="Total mass flow drawn from the supply by the six valves (air consumption)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="kg/s"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -820,6 +907,19 @@
       <Unknown index="166" dependencies="43 44 45 46 47" dependenciesKind="dependent dependent dependent dependent dependent"/>
       <Unknown index="167" dependencies="53 54 55 56 57" dependenciesKind="dependent dependent dependent dependent dependent"/>
       <Unknown index="168" dependencies="63 64 65 66 67" dependenciesKind="dependent dependent dependent dependent dependent"/>
+      <Unknown index="180" dependencies="1 13" dependenciesKind="dependent dependent"/>
+      <Unknown index="181" dependencies="1 13" dependenciesKind="dependent dependent"/>
+      <Unknown index="182" dependencies="2 23" dependenciesKind="dependent dependent"/>
+      <Unknown index="183" dependencies="2 23" dependenciesKind="dependent dependent"/>
+      <Unknown index="184" dependencies="3 33" dependenciesKind="dependent dependent"/>
+      <Unknown index="185" dependencies="3 33" dependenciesKind="dependent dependent"/>
+      <Unknown index="186" dependencies="4 43" dependenciesKind="dependent dependent"/>
+      <Unknown index="187" dependencies="4 43" dependenciesKind="dependent dependent"/>
+      <Unknown index="188" dependencies="5 53" dependenciesKind="dependent dependent"/>
+      <Unknown index="189" dependencies="5 53" dependenciesKind="dependent dependent"/>
+      <Unknown index="190" dependencies="6 63" dependenciesKind="dependent dependent"/>
+      <Unknown index="191" dependencies="6 63" dependenciesKind="dependent dependent"/>
+      <Unknown index="192" dependencies="1 2 3 4 5 6 13 23 33 43 53 63" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
     </Outputs>
     <Derivatives>
       <Unknown index="18" dependencies="1 13 14 15" dependenciesKind="dependent dependent dependent dependent"/>
@@ -968,6 +1068,19 @@
       <Unknown index="166"/>
       <Unknown index="167"/>
       <Unknown index="168"/>
+      <Unknown index="180"/>
+      <Unknown index="181"/>
+      <Unknown index="182"/>
+      <Unknown index="183"/>
+      <Unknown index="184"/>
+      <Unknown index="185"/>
+      <Unknown index="186"/>
+      <Unknown index="187"/>
+      <Unknown index="188"/>
+      <Unknown index="189"/>
+      <Unknown index="190"/>
+      <Unknown index="191"/>
+      <Unknown index="192"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -12,9 +12,10 @@
 #define PI 3.14159265358979323846
 
 
-/* The tests of the core model use the smooth friction law and no contact. */
-static const SP_IntParams SMOOTH = {SP_FRICTION_SMOOTH};
-static const SP_IntParams STICK_SLIP = {SP_FRICTION_STICK_SLIP};
+/* The tests of the core model use the smooth friction law, no contact and the paper valve (its
+ * closed-form p_d equation); the physical valve has tests of its own. */
+static const SP_IntParams SMOOTH = {SP_FRICTION_SMOOTH, SP_VALVE_PAPER};
+static const SP_IntParams STICK_SLIP = {SP_FRICTION_STICK_SLIP, SP_VALVE_PAPER};
 static const SP_Modes NO_MODES = {{0}, {0}, {0}};
 
 
