@@ -53,12 +53,7 @@ def _alias(name):
 
 # Integer parameters of docs/model.md that the reference needs even if an (older)
 # modelDescription.xml does not declare them: name -> (default, allowed values).
-_INTEGER_DEFAULTS = {"frictionModel": (2, (1, 2)),     # model.md s. 7: 1 = smooth, 2 = stick-slip
-                     "valveModel": (2, (1, 2))}        # model.md s. 8: 1 = paper, 2 = physical
-# Real parameters of the valve (docs/model.md s. 8, the defaults stated there), used only when an
-# (older, pre-valve) modelDescription.xml lacks them; with the current XML its start values rule.
-_REAL_DEFAULTS = {"p_s": 7.0e5, "p_atm": 1.0e5, "C_v": 8.0817e-9, "b_cr": 0.3, "r_lam": 0.999,
-                  "rho_0": 1.185, "T_0": 293.15}
+_INTEGER_DEFAULTS = {"frictionModel": (2, (1, 2))}     # model.md s. 7: 1 = smooth, 2 = stick-slip
 
 
 def _as_int(name, val):
@@ -76,9 +71,7 @@ def load_params(md_path=None, **overrides):
     identifier alias with non-word characters replaced by '_' is accepted too
     (``load_params(pose0_z=0.65, c_B_3=0.02)``).  Unknown names raise KeyError.  Integer
     parameters (``frictionModel``, ``valveModel``) must get integral values inside the XML's
-    min/max.  ``frictionModel`` and ``valveModel`` default to 2 (stick-slip, docs/model.md s. 7;
-    physical valve, s. 8) and the valve's Real parameters to the values of s. 8 if the XML lacks
-    them (a pre-valve XML).
+    min/max.  ``frictionModel`` defaults to 2 (stick-slip, docs/model.md s. 7) if the XML lacks it.
     """
     params = {}
     limits = {}
@@ -98,8 +91,6 @@ def load_params(md_path=None, **overrides):
         if name not in params:
             params[name] = default
             limits[name] = (min(allowed), max(allowed))
-    for name, default in _REAL_DEFAULTS.items():
-        params.setdefault(name, default)
     aliases = {_alias(k): k for k in params}
     for key, val in overrides.items():
         name = key if key in params else aliases.get(key)

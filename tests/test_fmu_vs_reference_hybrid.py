@@ -38,11 +38,12 @@ def _compare_events(a, b, dt_bound):
 
 
 def test_breakaway_time_agrees_with_reference_and_analytic():
-    P = ref.load_params()
+    # the analytic breakaway time holds for the paper's ideal valve k_v V (valveModel = 1)
+    P = ref.load_params(valveModel=1)
     t = np.round(np.arange(0.0, 0.35 + DT / 2, DT), 12)
     U = np.zeros((len(t), 12))
     U[:, 0] = np.where(t >= 0.1, 2.0 * (t - 0.1), 0.0)
-    a = simulate_held(t, U, ["leg[1].x_pos"], rtol=1e-9)
+    a = simulate_held(t, U, ["leg[1].x_pos"], start_values={"valveModel": 1}, rtol=1e-9)
     b = ref.simulate(P, t, U, rtol=1e-9)
     ea, eb = fmu_events(a["events"]), list(b["events"])
     assert [e[1:] for e in ea] == [e[1:] for e in eb] == [(1, "breakaway")]

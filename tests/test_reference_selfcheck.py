@@ -56,13 +56,8 @@ def test_params_are_the_xml_defaults():
     xml = {sv.get("name"): conv[next(iter(sv)).tag](next(iter(sv)).get("start"))
            for sv in root.iter("ScalarVariable") if sv.get("causality") == "parameter"}
     p = ref.load_params()
-    assert {k: p[k] for k in xml} == xml               # exact: same strings parsed by float()
-    # beyond the XML only the valve's parameters with docs/model.md s. 8's defaults, used when
-    # the XML predates the valve (none once it declares them)
-    fallback = {"valveModel": 2, "p_s": 7.0e5, "p_atm": 1.0e5, "C_v": 8.0817e-9, "b_cr": 0.3,
-                "r_lam": 0.999, "rho_0": 1.185, "T_0": 293.15}
-    assert set(p) - set(xml) <= set(fallback)
-    assert all(p[k] == v for k, v in fallback.items())   # the XML's starts are model.md's numbers
+    assert p == xml                                    # exact: same strings parsed by float()
+    assert type(p["valveModel"]) is int and p["valveModel"] == 2      # model.md s. 8: default 2
     q = ref.load_params(**{"pose0.z": 0.65}, c_B_3=0.01)
     assert q["pose0.z"] == 0.65 and q["c_B[3]"] == 0.01 and q["r_A"] == xml["r_A"]
     with pytest.raises(KeyError):
@@ -73,11 +68,7 @@ def test_output_names_match_xml(P0):
     out = ref.outputs(P0, ref.initial_state(P0))
     root = ET.parse(MD).getroot()
     names = [sv.get("name") for sv in root.iter("ScalarVariable") if sv.get("causality") == "output"]
-    # the XML's outputs first, in its order; beyond them only the valve's flows (s. 8.2) while
-    # the XML predates them
-    assert list(out)[:len(names)] == names
-    valve_out = {f"leg[{i}].{n}" for i in range(1, 7) for n in ("mdot_p", "mdot_n")} | {"mdot_supply"}
-    assert set(out) - set(names) <= valve_out
+    assert list(out) == names
 
 
 # ----------------------------------------------------------------------------- kinematics
