@@ -4,6 +4,8 @@ import sys
 import threading
 from pathlib import Path
 
+import ctypes
+
 import numpy as np
 import pytest
 
@@ -112,8 +114,11 @@ def test_serialized_state_continues_identically_in_a_fresh_instance(fmu_path, ki
         b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))
         assert np.array_equal(a.states(), b.states())
         assert np.array_equal(a.derivatives(), b.derivatives())
-        z = (a.md.numberOfEventIndicators)
-        assert z == 18
+        nz = a.md.numberOfEventIndicators
+        za, zb = (np.zeros(nz) for _ in range(2))
+        a.fmu.getEventIndicators(za.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), nz)
+        b.fmu.getEventIndicators(zb.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), nz)
+        assert np.array_equal(za, zb) and np.all(np.isfinite(za))
     a.free()
     b.free()
 
@@ -147,12 +152,16 @@ def test_bad_or_truncated_buffer_is_rejected(fmu_path):
     m.free()
 
 
-def test_failing_step_is_discarded_and_the_instance_stays_at_the_last_good_point(fmu_path):
-    """Valve 1 held fully open drives a chamber pressure to zero (docs/model.md section 11):
-    CVODE cannot continue, fmi2DoStep returns fmi2Discard with the reason, and the instance is
-    unchanged at the start of the failed step, so a master can take smaller steps or stop."""
+def test_domain_end_terminates_cleanly_at_the_last_good_point(fmu_path):
+    """The paper valve (valveModel = 1) held fully open drives a chamber pressure towards zero:
+    the domain indicator z_dom reaches 0 (p_n down to 1 % of p_atm, docs/model.md 11). No
+    smaller step cures that: fmi2DoStep returns fmi2Discard with the reason, fmi2Terminated is
+    true, and the instance is unchanged at the start of the failed step (fmi2LastSuccessfulTime)
+    so a master stops there. A further fmi2DoStep is refused quickly; an earlier FMU state set
+    back clears fmi2Terminated and the instance goes on."""
     a = CSInstance(fmu_path)
-    a.initialize()
+    a.initialize(int_params={"valveModel": 1})
+    saved = a.fmu.getFMUstate()
     a.set_named({"u[1]": 10.0})
     last_good = None
     with pytest.raises(FMICallException) as e:
@@ -161,12 +170,39 @@ def test_failing_step_is_discarded_and_the_instance_stays_at_the_last_good_point
             a.step(0.01)
     assert e.value.status == DISCARD
     msg = a.texts()[-1]
-    assert "fmi2DoStep: step from t = " in msg and "the FMU stays at" in msg and "chamber pressure" in msg, msg
+    assert "fmi2DoStep: the simulation ends at t = " in msg and "fmi2Terminated is true" in msg, msg
+    assert "end of the model's domain: leg 1 chamber pressure p_n fell to" in msg, msg
+    assert a.fmu.getBooleanStatus(3) == 1  # fmi2Terminated
     assert np.array_equal(a.get(*OUT), last_good[1])
     assert a.fmu.getRealStatus(2) == pytest.approx(last_good[0])  # fmi2LastSuccessfulTime
-    # close the valve and step on from the last good point
-    a.set_named({"u[1]": 0.0})
-    a.fmu.doStep(currentCommunicationPoint=last_good[0], communicationStepSize=0.01)
+    # the paper valve reaches the floor in about 0.22 s (measured 0.2 s < t < 0.25 s)
+    assert 0.2 < last_good[0] < 0.25, last_good[0]
+    with pytest.raises(FMICallException) as e:
+        a.fmu.doStep(currentCommunicationPoint=last_good[0], communicationStepSize=0.01)
+    assert e.value.status == DISCARD and "the simulation ended at t = " in a.texts()[-1]
+    # back to the saved state: not terminated, and it steps on
+    a.fmu.setFMUstate(saved)
+    a.time = 0.0
+    assert a.fmu.getBooleanStatus(3) == 0
+    a.step(0.01)
+    a.free()
+
+
+def test_retryable_failure_keeps_terminated_false(fmu_path):
+    """A failure that a smaller step can cure is not the end of the simulation: with cs.h_max
+    forcing CVODE into more internal steps than it may take (mxstep) over one long step, the
+    step is discarded with terminated false, and the same interval in smaller steps succeeds."""
+    a = CSInstance(fmu_path)
+    a.initialize()
+    a.set_named({"cs.h_max": 1e-7})
+    with pytest.raises(FMICallException) as e:
+        a.step(0.05)
+    assert e.value.status == DISCARD
+    assert "the FMU stays at" in a.texts()[-1]
+    assert a.fmu.getBooleanStatus(3) == 0
+    a.set_named({"cs.h_max": 0.0})
+    for _ in range(5):
+        a.step(0.01)
     a.free()
 
 

@@ -198,7 +198,8 @@ def test_decoupled_pneumatic_block_is_eq61(fmu_path):
     row to the rounding of its force balance, eps |A_pn p_d| / (perturbation 1e-7 N):
     A_pn/M_p measured 5.3e-11, -b/M_p 3.2e-10 (bound 1e-9)."""
     outs = [f"leg[{i}].x_pos" for i in range(1, 7)]
-    lin = linearize(params={"k_rod": 0.0, "c_rod": 0.0}, outputs=outs, fmu_path=fmu_path)
+    # eq. 61 is the paper valve's (valveModel = 1); the physical valve's gain has its own test
+    lin = linearize(params={"k_rod": 0.0, "c_rod": 0.0, "valveModel": 1}, outputs=outs, fmu_path=fmu_path)
     assert not lin.is_equilibrium                   # the platform falls: no rod to hold it
     P = lin.parameters
     for i in range(6):
@@ -386,23 +387,53 @@ def test_step_response_small_input_matches_nonlinear(lin, fmu_path):
     held exactly (ZOH), error = max over time and legs of |d_nl - d_lin| / max |d_nl - d0|.
     0.3 V (3 % of the +-10 V range) on valve 1 for 0.3 s (leg 1 extends 7.6 mm): measured
     0.30 %; on all six valves (heave, 6.9 mm): 0.18 %.  Bound 1 %: the residual is the change
-    of the chamber volumes and pressures over the stroke (second-order terms)."""
+    of the chamber volumes and pressures over the stroke (second-order terms).  That is with the
+    paper valve, whose flow is linear in the command.  The physical valve (default) has a kink at
+    u = 0 (docs/model.md 8.3): the linearisation's gain is the mean of the one-sided gains, which
+    are 0.963 and 1.037 of it at the home pose, so a one-sided step departs by about 3.7 % plus
+    the residual above and the flow's pressure dependence: measured +0.3 V: 4.6 % (six valves
+    4.3 %), -0.3 V: 2.9 %.  Window 2-6 %: below 2 % would mean the kink is gone, above 6 % a gain
+    that is not the derived one."""
     slip = FRICTION_PRESETS["slip"]
-    assert _step_error(lin, fmu_path, [0], 0.3, 0.3, slip) < 0.01
-    assert _step_error(lin, fmu_path, list(range(6)), 0.3, 0.3, slip) < 0.01
+    paper = {**slip, "valveModel": 1}
+    assert _step_error(lin, fmu_path, [0], 0.3, 0.3, paper) < 0.01
+    assert _step_error(lin, fmu_path, list(range(6)), 0.3, 0.3, paper) < 0.01
+    for legs, volts in (([0], 0.3), (list(range(6)), 0.3), ([0], -0.3)):
+        assert 0.02 < _step_error(lin, fmu_path, legs, volts, 0.3, slip) < 0.06, (legs, volts)
+
+
+def test_physical_valve_gain_at_home_is_the_paper_gain(lin):
+    """docs/model.md 8.3: the default C_v makes the linearised input gain of each p_d equation,
+    d p_d_dot / d u_i, equal the paper valve's gamma1 R_g T_s k_v (1/v_p0 + 1/v_n0) at the home
+    pose.  C_v is given to 8 significant digits (1e-8 relative) and the central difference of a
+    function that is piecewise linear in u over the step is exact to rounding (~1e-10 relative
+    at a 1e-6 relative step), so 1e-7 is a bound with margin; a mismatch of the derivation
+    (the right or left slope alone) would be 3.7 % off.  No other input enters the p_d rows."""
+    P = lin.parameters
+    assert P["valveModel"] == 2
+    stroke = P["d_max"] - P["d_min"]
+    for i in range(6):
+        x_pos0 = lin.x0[5 * i + 1]
+        v_p0, v_n0 = P["V_0p"] + P["A_pn"] * x_pos0, P["V_0n"] + P["A_pn"] * (stroke - x_pos0)
+        want = P["gamma1"] * P["R_g"] * P["T_s"] * P["k_v"] * (1 / v_p0 + 1 / v_n0)
+        assert lin.B[5 * i, i] == pytest.approx(want, rel=1e-7)
+        assert np.count_nonzero(lin.B[5 * i, :6]) == 1
 
 
 def test_step_response_large_input_departs(lin, fmu_path):
-    """Large steps: 8 V on valve 1 for 0.2 s (leg 1 extends 120 mm of the 300 mm stroke):
-    7.7 % -- the volume/pressure nonlinearity, growing with the amplitude; 15 V (beyond the
-    10 V saturation, which the linear model does not have): 47 %.  And the 'slip' model on the
-    real stick-slip plant (default frictionModel 2): a 0.3 V step departs by 80 % because the
-    piston stays stuck until the pressure force reaches F_s0 = 30 N (0.14 s at 0.3 V) --
-    stiction dominates small signals; at 8 V the difference is 7.5 %."""
+    """Large steps: 8 V on valve 1 for 0.2 s (leg 1 extends by about a third of the stroke):
+    with the paper valve 7.7 % -- the volume/pressure nonlinearity, growing with the amplitude;
+    with the physical valve (default) 25 %: its flow also falls as the charging chamber
+    approaches p_s and the exhausting one p_atm, the saturation a real valve has.  15 V (beyond
+    the 10 V command saturation, which the linear model does not have): 96 %.  And the 'slip'
+    model on the real stick-slip plant (default frictionModel 2): a 0.3 V step departs by 95 %
+    because the piston stays stuck until the pressure force reaches F_s0 = 30 N -- stiction
+    dominates small signals."""
     slip = FRICTION_PRESETS["slip"]
+    assert 0.04 < _step_error(lin, fmu_path, [0], 8.0, 0.2, {**slip, "valveModel": 1}) < 0.15
     e8 = _step_error(lin, fmu_path, [0], 8.0, 0.2, slip)
-    assert 0.04 < e8 < 0.15
-    assert _step_error(lin, fmu_path, [0], 15.0, 0.2, slip) > 0.3
+    assert 0.15 < e8 < 0.4
+    assert _step_error(lin, fmu_path, [0], 15.0, 0.2, slip) > 0.5
     assert _step_error(lin, fmu_path, [0], 0.3, 0.3, {}) > 0.3
 
 
@@ -431,7 +462,8 @@ def test_lqr_stabilises_the_nonlinear_plant(lqr_run):
 
 def test_lqr_beats_the_pid_baseline(lqr_run):
     """Same trajectory, sample time, saturation, plant and duration as the default scenario
-    (3 s here).  Measured: z RMS 0.0686 mm (PID 0.683), peak 0.348 (1.102); roll RMS 0.0061 deg
+    (3 s here), physical valve.  Measured: PID z RMS 0.863 mm (0.683 with the paper valve), LQR
+    below a quarter of it; with the paper valve: z RMS 0.0686 mm (PID 0.683), peak 0.348 (1.102); roll RMS 0.0061 deg
     (0.0711), peak 0.0283 (0.151); valve RMS 0.86 V (1.00), peak 3.42 V (2.66)."""
     lqr, pid = lqr_run["lqr"], lqr_run["pid"]
     assert lqr["rms_z_mm"] < 0.15 and lqr["rms_roll_deg"] < 0.015
@@ -439,7 +471,7 @@ def test_lqr_beats_the_pid_baseline(lqr_run):
     assert lqr["rms_roll_deg"] < pid["rms_roll_deg"] / 4
     assert lqr["peak_z_mm"] < pid["peak_z_mm"] and lqr["peak_roll_deg"] < pid["peak_roll_deg"]
     assert lqr["rms_u_V"] < 1.2 * pid["rms_u_V"]
-    assert pid["rms_z_mm"] == pytest.approx(0.683, rel=0.05)      # the baseline as documented
+    assert pid["rms_z_mm"] == pytest.approx(0.863, rel=0.05)      # the baseline as documented
 
 
 def test_lqg_from_leg_lengths_and_pressures(lqr_run):

@@ -11,6 +11,9 @@ from harness import held_input_signal
 from stewartpneumatic import simulate_held
 
 DT = 1e-3
+# The analytic breakaway staircase integrates the paper valve's pressure rate, which is linear in
+# the command (valveModel = 1); the physical valve's breakaway has its own test below.
+PAPER_VALVE = {"valveModel": 1}
 
 
 def _params(fmu_path):
@@ -51,7 +54,8 @@ def test_breakaway_at_exactly_F_s0_matches_the_analytic_time(fmu_path):
     P = _params(fmu_path)
     t, U = _ramp()
     names = ["leg[1].x_pos", "leg[1].x_pos_dot", "leg[1].p_d", "leg[1].F_fr"]
-    r = simulate_held(t, U, names, bool_outputs=["leg[1].stuck", "leg[2].stuck"], rtol=1e-8)
+    r = simulate_held(t, U, names, bool_outputs=["leg[1].stuck", "leg[2].stuck"], rtol=1e-8,
+                      start_values=PAPER_VALVE)
     tb = _event_times(r["events"], "breaks away", leg=1)
     assert len(tb) == 1, r["events"]
     want = analytic_breakaway(P, r["leg[1].x_pos"][0], t, U[:, 0])
@@ -81,7 +85,7 @@ def test_breakaway_through_fmpy_simulate_fmu(fmu_path):
     P = _params(fmu_path)
     t, U = _ramp()
     r = simulate_fmu(str(fmu_path), fmi_type="ModelExchange", stop_time=float(t[-1]), output_interval=DT,
-                     input=held_input_signal(t, U),
+                     input=held_input_signal(t, U), start_values=PAPER_VALVE,
                      relative_tolerance=1e-8, output=["leg[1].stuck", "leg[1].x_pos", "leg[1].x_pos_dot"])
     k = np.argmax(~r["leg[1].stuck"].astype(bool))
     want = analytic_breakaway(P, r["leg[1].x_pos"][0], t, U[:, 0])
@@ -90,14 +94,15 @@ def test_breakaway_through_fmpy_simulate_fmu(fmu_path):
 
 
 def test_end_stop_holds_the_piston_within_the_penetration_bound(fmu_path):
-    """All valves at -3 V for 0.6 s drive every piston into its lower end stop, then close. The
-    contact force balances at most the full pressure force A_pn 2 p_m plus the platform weight,
-    so the penetration stays below (A_pn 2 p_m + m g) / k_stop = 0.15 mm. The piston touches the
+    """All valves at -3 V for 0.8 s drive every piston into its lower end stop, then close. The
+    contact force balances at most the full pressure force A_pn 2 p_m (the physical valve's is
+    smaller still, A_pn (p_s - p_atm)) plus the platform weight, so the penetration stays below
+    (A_pn 2 p_m + m g) / k_stop = 0.15 mm. The piston touches the
     stop once per leg and the bounce settles: bounded events per second."""
     P = _params(fmu_path)
-    t = np.round(np.arange(0.0, 1.2 + DT / 2, DT), 12)
+    t = np.round(np.arange(0.0, 1.4 + DT / 2, DT), 12)
     U = np.zeros((len(t), 12))
-    U[t < 0.6, :6] = -3.0
+    U[t < 0.8, :6] = -3.0
     names = [f"leg[{i}].x_pos" for i in range(1, 7)]
     r = simulate_held(t, U, names, rtol=1e-8)
     bound = (P["A_pn"] * 2 * P["p_m"] + P["m"] * P["g"]) / P["k_stop"]
@@ -108,12 +113,12 @@ def test_end_stop_holds_the_piston_within_the_penetration_bound(fmu_path):
     warn = [m for m in r["messages"] if m[0] == 1 and "end stop" in m[2]]
     touches = len(_event_times(r["events"], "touches its lower end stop"))
     assert len(warn) == touches
-    # no Zeno: measured 114 events in 1.2 s (breakaway of all six, the impact, and a decaying
+    # no Zeno: measured 110 events in 1.4 s (breakaway of all six, the impact, and a decaying
     # stick-slip bounce at the stop while the valves still push); far below a cascade
     assert r["n_events"] < 300
     # settled at the end: the last 0.4 s has no events
     last = [float(re.match(r"t = ([-+\d.e]+)", e).group(1)) for e in r["events"][1:]]
-    assert max(last) < 0.8
+    assert max(last) < 1.0, max(last)
 
 
 def test_reversal_with_enough_force_passes_through_zero_velocity(fmu_path):
