@@ -1,0 +1,100 @@
+"""Issue 8's survival matrix: the plant takes every valve command in its declared range, for any
+duration, with payloads and a wrench inside the envelope (docs/model.md 8.4), through plain
+fmpy.simulate_fmu (both interfaces) and the Plant/CSPlant drivers, with both friction models.
+Each group runs in its own process with a timeout (tests/survival.py), so a hang fails the test.
+
+Asserted for every run: it reaches its stop time (no domain error, no termination), every
+recorded output is finite, and every chamber pressure lies within [p_atm - delta, p_s + delta],
+where delta = sqrt(2 gamma1 p_s E_max / v_min) is the isentropic overshoot bound of
+docs/model.md 8.4: a chamber can be pushed beyond the valve's source pressure only by the
+kinetic energy E of the moving masses (platform and pistons, the largest seen in the run)
+compressing a gas volume (at least v_min, the smallest chamber volume seen); for small runs it is
+tight, for the violent resonant ones (the sine sweep) loose. Held saturation is checked tighter:
+the pressures settle at p_s and p_atm (within 0.2 %, the piston's bounce at its end stop)."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from conftest import ROOT
+
+SURVIVAL = ROOT / "tests" / "survival.py"
+HOLDS = [f"hold_{leg}{s}" for leg in ("all", 1, 2, 3, 4, 5, 6) for s in "+-"]
+
+GROUPS = {
+    # plain fmpy.simulate_fmu, Co-Simulation (fmpy's default), held saturation with default arguments
+    "cs-hold-stickslip": [f"{h}:fmpy-cs:2" for h in HOLDS],
+    "cs-hold-smooth": ["hold_all+:fmpy-cs:1", "hold_all-:fmpy-cs:1", "hold_1+:fmpy-cs:1", "hold_4-:fmpy-cs:1"],
+    # plain fmpy.simulate_fmu, Model Exchange (fmpy's CVODE)
+    "me-hold": ["hold_all+:fmpy-me:2", "hold_all-:fmpy-me:2", "hold_1+:fmpy-me:2", "hold_1-:fmpy-me:2",
+                "hold_all+:fmpy-me:1", "hold_all-:fmpy-me:1"],
+    # commands changing every 1 ms, Co-Simulation: fmpy at a 1 ms output interval and CSPlant
+    "cs-1khz-stickslip": ["random:fmpy-cs:2", "bang:csplant:2", "sweep:csplant:2", "diverge:csplant:2",
+                          "wrench:fmpy-cs:2"],
+    "cs-1khz-smooth": ["random:csplant:1", "bang:fmpy-cs:1", "sweep:csplant:1", "diverge:csplant:1",
+                       "wrench:csplant:1"],
+    # payloads 0, 50 and 200 kg on the 50 kg platform (m = 50 is every other case)
+    "cs-payload": ["hold_all+:fmpy-cs:2:100", "hold_all-:fmpy-cs:2:250", "hold_all+:fmpy-cs:1:250",
+                   "random:csplant:2:100", "random:csplant:2:250", "random:csplant:1:250", "diverge:csplant:2:100"],
+    # commands changing every 1 ms through Model Exchange: fmpy.simulate_fmu and the Plant driver
+    "me-1khz": ["random:fmpy-me:2", "bang:plant:2", "sweep:plant:1", "diverge:plant:2", "random:plant:1:250"],
+}
+
+
+@pytest.fixture(scope="module")
+def params(fmu_path):
+    md = read_model_description(str(fmu_path))
+    return {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+
+
+def _run(cases, timeout):
+    env = dict(os.environ)
+    r = subprocess.run([sys.executable, str(SURVIVAL), *cases], capture_output=True, text=True,
+                       timeout=timeout, env=env, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = [json.loads(line) for line in r.stdout.splitlines() if line.startswith("{")]
+    assert [x["case"] for x in rows] == cases
+    return rows
+
+
+@pytest.mark.parametrize("group", list(GROUPS))
+def test_survival_matrix(group, params, fmu_path):
+    T_fast = float(os.environ.get("SP_SURVIVAL_T", "2"))
+    # a bound on the group's wall time so that a hang fails: generous against the measured
+    # cost (~3 s a held 10 s run, ~3 ms a 1 kHz step on a loaded 2-core machine)
+    timeout = 120 + len(GROUPS[group]) * (60 + 6 * T_fast * 10)
+    rows = _run(GROUPS[group], timeout)
+    g, p_s, p_atm = params["gamma1"], params["p_s"], params["p_atm"]
+    for x in rows:
+        assert x["t_end"] == pytest.approx(x["T"], abs=1e-9), x
+        assert x["finite"], x
+        assert not any("Discard" in m or "domain" in m for m in x["messages"]), x
+        delta = np.sqrt(2 * g * p_s * x["E_max"] / x["v_min"])
+        assert p_atm - delta < x["p_min"] and x["p_max"] < p_s + delta, (x, delta)
+        assert x["p_min"] > 0
+        if x["case"].startswith("hold_all"):
+            # saturated and settled against the end stops: p_s and p_atm up to the bounce
+            assert x["p_max"] < p_s * 1.002 and x["p_min"] > p_atm * 0.998, x
+            assert x["p_max"] > p_s * 0.998 and x["p_min"] < p_atm * 1.002, x
+
+
+def test_wrench_is_inside_the_envelope(fmu_path):
+    """The survival wrench (on the 50 kg platform) and the heaviest payload (m = 250 kg, no
+    wrench) load no leg beyond 3/4 of the valve's A_pn (p_s - p_atm): static rod forces of the
+    initial equilibrium."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    import survival
+    from stewartpneumatic import CSPlant
+    from stewartpneumatic.plant import INPUT_NAMES
+    md = read_model_description(str(fmu_path))
+    P = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+    cap = P["A_pn"] * (P["p_s"] - P["p_atm"])
+    for m, W in ((50.0, survival.WRENCH), (250.0, np.zeros(6))):
+        w = dict(zip(INPUT_NAMES[6:], W))
+        with CSPlant(fmu_path, start_values={"m": m}, inputs0=w) as p:
+            F = p.get([f"leg[{i}].F" for i in range(1, 7)])
+        assert np.max(np.abs(F)) < 0.75 * cap, (m, F, cap)
