@@ -3,7 +3,7 @@ of the FMU with a per-leg PID (+ rate feed-forward) at 1 kHz, driven from fmpy.
 
 One 3 s run (module fixture, ~2-3 s wall) covers the 0.5 s fade-in and 1.25 periods of the
 0.5 Hz reference.  The bounds are about 2x the figures measured for this run (FMU 0.1.0, fmpy
-0.3.32, Co-Simulation with the embedded CVODE at cs.rtol 1e-6, stick-slip friction, gains Kp 20, Ki 20, Kd 40, Tf 1 ms, Kff 11.2, Tt 0.1); the run is
+0.3.32, Co-Simulation with the embedded CVODE at cs.rtol 1e-6, stick-slip friction, physical valve, gains Kp 20, Ki 20, Kd 40, Tf 1 ms, Kff 11.2, Tt 0.1); the run is
 deterministic, so the margin is for legitimate model/solver changes, not for noise.  A loop that
 has lost its rate feedback (Kd = 0: RMS z ~3 mm, roll ~0.23 deg) or gone unstable in sway
 (x/y tens of mm) fails them.
@@ -32,21 +32,22 @@ def scenario(fmu_path, tmp_path_factory):
 
 
 def test_heave_tracking(scenario):
-    # measured (t >= 0.5 s): RMS 0.683 mm, peak 1.102 mm on a 30 mm amplitude
+    # measured (t >= 0.5 s): RMS 0.863 mm, peak 1.805 mm on a 30 mm amplitude (paper valve:
+    # 0.683, 1.102; the physical valve's gain differs by +-3.7 % between charging and exhausting)
     assert scenario["rms_z_mm"] < 1.4
     assert scenario["peak_z_mm"] < 2.6
 
 
 def test_roll_tracking(scenario):
-    # measured (t >= 0.5 s): RMS 0.0711 deg, peak 0.151 deg on a 3 deg amplitude (mostly the
+    # measured (t >= 0.5 s): RMS 0.0813 deg, peak 0.177 deg on a 3 deg amplitude (mostly the
     # lightly damped ~9 Hz tilt mode ringing, which a leg-length PID cannot damp)
     assert scenario["rms_roll_deg"] < 0.17
     assert scenario["peak_roll_deg"] < 0.33
 
 
 def test_leg_and_off_axis_errors(scenario):
-    # measured: leg errors RMS 0.670 mm, peak 1.51 mm; x/y (reference 0) peak 0.508 mm,
-    # yaw/pitch (reference 0) peak 0.109 deg.  The sway mode (1.56 Hz, zeta 0.03) is the one a
+    # measured: leg errors RMS 0.819 mm, peak 2.20 mm; x/y (reference 0) peak 0.508 mm,
+    # yaw/pitch (reference 0) peak 0.085 deg.  The sway mode (1.56 Hz, zeta 0.03) is the one a
     # too-high Kp destabilises: it shows up here first.
     assert scenario["rms_leg_mm"] < 1.5
     assert scenario["peak_leg_mm"] < 4.5
