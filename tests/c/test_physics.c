@@ -310,6 +310,44 @@ static void test_stick_slip(SP_Params P, SP_Inputs in) {
           "end stop force not applied with the flag");
 }
 
+/* The ISO 6358 orifice and the 5/3 valve (docs/model.md 8.1-8.2). */
+static void test_valve(const SP_Params *P) {
+    const SP_IntParams PHYS = {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL};
+    double K = P->C_v * P->rho_0 * sqrt(P->T_0 / P->T_s), p1 = 6e5;
+    /* choked at and below b_cr: K p_up, independent of the downstream pressure (exact) */
+    CHECK(sp_orifice_flow(P, p1, 0.1 * p1) == K * p1, "choked flow");
+    CHECK(sp_orifice_flow(P, p1, P->b_cr * p1) == K * p1, "choked at b_cr");
+    /* continuous at b_cr and r_lam: a step of 1e-9 in the ratio moves the flow by at most the
+     * slope (<= 60 K p1 per unit ratio in the laminar region) times 1e-9, plus rounding */
+    for (int k = 0; k < 2; k++) {
+        double r = k == 0 ? P->b_cr : P->r_lam;
+        double lo = sp_orifice_flow(P, p1, (r - 1e-9) * p1), hi = sp_orifice_flow(P, p1, (r + 1e-9) * p1);
+        CHECK(fabs(hi - lo) < 1e-7 * K * p1, "continuous at ratio %g: %.3e vs %.3e", r, lo, hi);
+    }
+    /* zero at zero drop, odd under reversal (exactly, by construction), linear near zero drop */
+    CHECK(sp_orifice_flow(P, p1, p1) == 0.0, "no flow at zero pressure drop");
+    for (double r = 0.05; r < 1.0; r += 0.0371) {
+        double q = sp_orifice_flow(P, p1, r * p1), q_rev = sp_orifice_flow(P, r * p1, p1);
+        CHECK(q == -q_rev && q > 0, "odd symmetry at ratio %g", r);
+    }
+    double q1 = sp_orifice_flow(P, p1, p1 - 10), q2 = sp_orifice_flow(P, p1, p1 - 20);
+    CHECK(fabs(q2 - 2 * q1) < 1e-12 * fabs(q2), "laminar: linear in the drop");
+    /* the valve: closed centre, directions, saturation, supply flow */
+    double mp, mn, ms, pp = 4.4e5, pn = 3.6e5;
+    sp_valve_flows(P, &PHYS, 0.0, pp, pn, &mp, &mn, &ms);
+    CHECK(mp == 0 && mn == 0 && ms == 0, "closed at u = 0");
+    sp_valve_flows(P, &PHYS, 0.5 * P->u_max, pp, pn, &mp, &mn, &ms);
+    CHECK(mp == 0.5 * sp_orifice_flow(P, P->p_s, pp) && mn == -0.5 * sp_orifice_flow(P, pn, P->p_atm) && ms == mp,
+          "u > 0: p fed from the supply, n exhausts");
+    sp_valve_flows(P, &PHYS, -2 * P->u_max, pp, pn, &mp, &mn, &ms);
+    CHECK(mn == sp_orifice_flow(P, P->p_s, pn) && mp == -sp_orifice_flow(P, pp, P->p_atm) && ms == mn,
+          "u < -u_max: saturated, n fed, p exhausts");
+    sp_valve_flows(P, &PHYS, P->u_max, P->p_s, P->p_atm, &mp, &mn, &ms);
+    CHECK(mp == 0 && mn == 0, "no flow at the saturation pressures");
+    sp_valve_flows(P, &PHYS, P->u_max, P->p_s + 1e4, P->p_atm - 1e4, &mp, &mn, &ms);
+    CHECK(mp < 0 && mn > 0 && ms < 0, "reverse flows beyond the saturation pressures");
+}
+
 int main(void) {
     SP_Params P;
     SP_Inputs in;
@@ -335,6 +373,7 @@ int main(void) {
     }
     test_pneumatics_eq61(P, in);
     test_domain(P, in);
+    test_valve(&P);
     test_stick_slip(P, in);
     return check_summary();
 }
