@@ -342,8 +342,8 @@ void sp_domain_reason(const SP_Params *P, const double x[SP_NSTATES], SP_Msg *ms
     double stroke = P->d_max - P->d_min;
     if (which == 0)
         set_msg(msg,
-                "end of the model's domain: leg %d chamber pressure %s fell to %.4g Pa (1 %% of p_atm; "
-                "p_d = %.6g Pa). The load on this leg (about A_pn p_d = %.5g N) exceeds what the "
+                "end of the model's domain: leg %d chamber pressure %s fell to %.4g Pa (p_floor = 0.01 "
+                "p_atm; p_d = %.6g Pa). The load on this leg (about A_pn p_d = %.5g N) exceeds what the "
                 "chambers can carry: the valve holds |F| <= A_pn (p_s - p_atm) = %.5g N, the closed "
                 "chambers |F| < 2 A_pn p_m = %.5g N (docs/model.md 8.4). Reduce the payload or the "
                 "external wrench, or raise p_s, p_m or A_pn",

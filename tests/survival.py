@@ -87,6 +87,7 @@ def _summary(name, res, t_end, T, wall, params, messages=()):
     v_min = min(params["V_0p"] + params["A_pn"] * xp.min(), params["V_0n"] + params["A_pn"] * (stroke - xp.max()))
     return {"case": name, "t_end": float(t_end), "T": T, "wall": wall, "finite": bool(np.all(np.isfinite(allv))),
             "p_min": float(P.min()), "p_max": float(P.max()), "E_max": float(E.max()),
+            "p_end_min": float(P[:, -1].min()), "p_end_max": float(P[:, -1].max()),
             "v_min": float(v_min),
             "messages": [m.decode(errors="replace") if isinstance(m, bytes) else str(m) for m in messages][-5:]}
 

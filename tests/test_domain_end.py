@@ -56,20 +56,21 @@ import survival
 from fmpy.fmi1 import FMICallException
 msgs = []
 try:
-    survival.diverging_loop(2.0, {"frictionModel": 2, "m": 250.0}, "cs", messages=msgs)
+    survival.diverging_loop(2.0, {"frictionModel": 2, "m": 100.0}, "cs", messages=msgs)
     print(json.dumps({"ended": None}))
 except FMICallException as e:
     print(json.dumps({"ended": e.status, "last": msgs[-1][2]}))
 """
 
 
-def test_diverging_controller_slamming_a_200kg_payload_ends_cleanly(fmu_path):
-    """The default PID with its gains' sign flipped drives the 250 kg platform (200 kg payload)
-    into its end stops at full valve opening. The deceleration of the falling platform compresses
-    a chamber well beyond p_s (measured 791 kPa), and with the fixed mean pressure the other
-    chamber is pulled to p_floor: a dynamic leg force beyond 2 A_pn p_m, outside the envelope of
-    docs/model.md 8.4 (the 50 and 100 kg cases survive, test_survival.py). The run must end with
-    fmi2Discard and the domain reason, quickly, not hang."""
+def test_diverging_controller_with_a_payload_ends_cleanly(fmu_path):
+    """The default PID with its gains' sign flipped drives the 100 kg platform (50 kg payload)
+    down at full valve opening. The air cushion that stops the falling platform compresses a
+    chamber far beyond p_s (measured 7.9 bar with 200 kg), and with the fixed mean pressure the
+    other chamber is pulled to p_floor: a dynamic leg force beyond 2 A_pn p_m, outside the
+    envelope of docs/model.md 8.4 (measured: the bare 50 kg platform survives, test_survival.py;
+    75, 100 and 250 kg end at t = 0.90, 0.37 and 0.34 s). The run must end with fmi2Discard,
+    fmi2Terminated and the domain reason, quickly, not hang."""
     r = subprocess.run([sys.executable, "-c", DIVERGE, str(ROOT)], capture_output=True, text=True,
                        timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]

@@ -10,7 +10,7 @@ docs/model.md 8.4: a chamber can be pushed beyond the valve's source pressure on
 kinetic energy E of the moving masses (platform and pistons, the largest seen in the run)
 compressing a gas volume (at least v_min, the smallest chamber volume seen); for small runs it is
 tight, for the violent resonant ones (the sine sweep) loose. Held saturation is checked tighter:
-the pressures settle at p_s and p_atm (within 0.2 %, the piston's bounce at its end stop)."""
+after 10 s the pressures have settled at p_s and p_atm (within 0.2 %)."""
 import json
 import os
 import subprocess
@@ -39,7 +39,7 @@ GROUPS = {
                        "wrench:csplant:1"],
     # payloads 0, 50 and 200 kg on the 50 kg platform (m = 50 is every other case)
     "cs-payload": ["hold_all+:fmpy-cs:2:100", "hold_all-:fmpy-cs:2:250", "hold_all+:fmpy-cs:1:250",
-                   "random:csplant:2:100", "random:csplant:2:250", "random:csplant:1:250", "diverge:csplant:2:100"],
+                   "random:csplant:2:100", "random:csplant:2:250", "random:csplant:1:250"],
     # commands changing every 1 ms through Model Exchange: fmpy.simulate_fmu and the Plant driver
     "me-1khz": ["random:fmpy-me:2", "bang:plant:2", "sweep:plant:1", "diverge:plant:2", "random:plant:1:250"],
 }
@@ -68,6 +68,9 @@ def test_survival_matrix(group, params, fmu_path):
     # cost (~3 s a held 10 s run, ~3 ms a 1 kHz step on a loaded 2-core machine)
     timeout = 120 + len(GROUPS[group]) * (60 + 6 * T_fast * 10)
     rows = _run(GROUPS[group], timeout)
+    out = ROOT / "results" / "survival"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{group}.json").write_text(json.dumps(rows, indent=1))   # the figures of docs/validation.md
     g, p_s, p_atm = params["gamma1"], params["p_s"], params["p_atm"]
     for x in rows:
         assert x["t_end"] == pytest.approx(x["T"], abs=1e-9), x
@@ -77,9 +80,9 @@ def test_survival_matrix(group, params, fmu_path):
         assert p_atm - delta < x["p_min"] and x["p_max"] < p_s + delta, (x, delta)
         assert x["p_min"] > 0
         if x["case"].startswith("hold_all"):
-            # saturated and settled against the end stops: p_s and p_atm up to the bounce
-            assert x["p_max"] < p_s * 1.002 and x["p_min"] > p_atm * 0.998, x
-            assert x["p_max"] > p_s * 0.998 and x["p_min"] < p_atm * 1.002, x
+            # saturated and settled against the end stops after 10 s: every chamber at p_s or
+            # p_atm (within 0.2 %: the valve's laminar region holds the last of the drop)
+            assert abs(x["p_end_max"] / p_s - 1) < 2e-3 and abs(x["p_end_min"] / p_atm - 1) < 2e-3, x
 
 
 def test_wrench_is_inside_the_envelope(fmu_path):
