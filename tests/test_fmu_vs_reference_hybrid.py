@@ -125,10 +125,10 @@ def test_event_indicators_match_reference(fmu_path):
         u = rng.uniform(-5, 5, 6)
         inst.set_named(dict(zip(INPUT_NAMES, [*u, 0, 0, 0, 0, 0, 0])))
         inst.set_states(x)
-        zc = (ctypes.c_double * 18)()
-        inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 18)
-        z = np.array(zc)
-        zr = ref.event_indicators(P, x, u, (0, 0, 0), (0, 0, 0), modes)
+        zc = (ctypes.c_double * 19)()       # 18 of the modes, then z_dom (compared in
+        inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 19)   # test_fmu_vs_reference_valve)
+        z = np.array(zc)[:18]
+        zr = ref.event_indicators(P, x, u, (0, 0, 0), (0, 0, 0), modes)[:18]
         for k in range(3):
             scale = np.max(np.abs(zr[k::3]))
             assert np.max(np.abs(z[k::3] - zr[k::3])) <= 1e-9 * scale, (k, z[k::3], zr[k::3])
