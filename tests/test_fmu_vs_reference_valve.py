@@ -241,3 +241,55 @@ def test_saturation_pressure_is_the_analytic_limit(fmu_path, sign):
             x_end = r["x"][-1, 5 * (i - 1) + 1] if who == "reference" else r[f"leg[{i}].x_pos"][-1]
             assert abs(x_end - stop) < 1e-3, (who, i, x_end)   # at the stop (penetration < 1 mm)
         assert abs(r["mdot_supply"][-1]) < 1e-9                # no more air drawn
+
+
+
+# ---- the domain end (s. 11) ------------------------------------------------------------------
+# -8 kN and 300 N m about x on the platform from 10 ms with the valves closed: beyond the sealed
+# chambers' 2 A_pn p_m (docs/model.md 8.4; the case of test_domain_end.py, made asymmetric by the
+# moment so that one leg's chamber empties first, not six at once, which would leave the leg
+# named in the message to rounding).
+# Only Co-Simulation is compared: through fmpy's Model Exchange driver a CVODE trial point beyond
+# p_n = 0 can come before the z_dom root, and fmpy's Python right-hand side cannot report
+# fmi2Discard to CVODE as a recoverable error (see the issue-8 reference report).
+DOM_T = np.round(np.arange(0.0, 0.3 + DT / 2, DT), 12)
+DOM_U = np.zeros((len(DOM_T), 12))
+DOM_U[:, 8] = np.where(DOM_T >= 0.01, -8000.0, 0.0)
+DOM_U[:, 9] = np.where(DOM_T >= 0.01, 300.0, 0.0)
+DOM_OUT = [f"leg[{i}].{n}" for i in range(1, 7) for n in ("p_p", "p_n")]
+
+
+@pytest.fixture(scope="module")
+def domain_end_reference():
+    b = ref.simulate(ref.load_params(), DOM_T, DOM_U, rtol=1e-8)
+    assert b["terminated"] and "p_n" in b["reason"], b["reason"]
+    return b
+
+
+def _fmu_domain_end(fmu_path, fmi_type):
+    from fmpy import simulate_fmu
+    from harness import held_input_signal
+    msgs = []
+    sv = {"cs.rtol": 1e-9, "cs.atol": 1e-9} if fmi_type == "CoSimulation" else {}
+    a = simulate_fmu(str(fmu_path), fmi_type=fmi_type, stop_time=float(DOM_T[-1]), output_interval=DT,
+                     input=held_input_signal(DOM_T, DOM_U), relative_tolerance=1e-9, start_values=sv,
+                     output=DOM_OUT, logger=lambda *m: msgs.append(m[-1].decode()))
+    return a, [m for m in msgs if "end of the model's domain" in m]
+
+
+def test_domain_end_cs_matches_reference(fmu_path, domain_end_reference):
+    """Co-Simulation (fmpy.simulate_fmu, 1 ms communication steps, cs.rtol 1e-9): the FMU stops
+    in the step that contains the reference's z_dom root (the results end at
+    fmi2LastSuccessfulTime, the start of that step: t_last <= t_stop < t_last + 1 ms), with the
+    reason logged once, naming the reference's leg; the reference's lowest chamber pressure at
+    its stop is p_floor = 1000 Pa (1 Pa: z_dom's root on the dense output)."""
+    b = domain_end_reference
+    a, reasons = _fmu_domain_end(fmu_path, "CoSimulation")
+    t_last = float(a["time"][-1])
+    print(f"stop: FMU CS last good time {t_last!r} s, reference {b['t_stop']!r} s; {b['reason']}")
+    assert t_last < DOM_T[-1] and t_last <= b["t_stop"] < t_last + DT + 1e-12, (t_last, b["t_stop"])
+    assert len(reasons) == 1, reasons
+    leg = int(b["reason"].split("leg ")[1].split(":")[0])
+    assert f"leg {leg}" in reasons[0], (reasons[0], b["reason"])
+    pb = min(b[n][-1] for n in DOM_OUT)
+    assert abs(pb - 0.01 * ref.load_params()["p_atm"]) < 1.0, pb
