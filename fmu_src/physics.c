@@ -586,9 +586,14 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
                xpd = stuck ? 0.0 : x[SP_IDX(i, SP_K_X_POS_DOT)];
         double p_p = P->p_m + p_d / 2, p_n = P->p_m - p_d / 2;
         double v_p = P->V_0p + P->A_pn * xp, v_n = P->V_0n + P->A_pn * (stroke - xp);
-        if (!(p_p > 0 && p_n > 0)) {
-            set_msg(msg, "leg %d: chamber pressure %s = %.6g Pa is not positive (p_d = %.6g Pa)",
-                    i + 1, p_p > 0 ? "p_n" : "p_p", p_p > 0 ? p_n : p_p, p_d);
+        /* The domain ends where a chamber pressure reaches p_floor > 0 (z_dom, docs/model.md 11);
+         * between there and -p_atm the equations are evaluated as their continuous extension
+         * (the orifice sees a non-positive chamber as choked inflow), so that a solver's trial
+         * step that overshoots the event is not refused. Beyond -p_atm: refused. */
+        if (!(p_p > -P->p_atm && p_n > -P->p_atm)) {
+            set_msg(msg, "leg %d: chamber pressure %s = %.6g Pa is far beyond the end of the model's "
+                    "domain (p_d = %.6g Pa; the domain ends at p_floor = 0.01 p_atm)",
+                    i + 1, p_p > -P->p_atm ? "p_n" : "p_p", p_p > -P->p_atm ? p_n : p_p, p_d);
             return SP_DOMAIN;
         }
         if (!(v_p > 0 && v_n > 0)) {

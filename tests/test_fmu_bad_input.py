@@ -81,12 +81,14 @@ def test_non_finite_parameter_is_rejected(inst):
 def test_negative_chamber_pressure_is_discarded(inst):
     inst.initialize()
     x = inst.states()
-    x[5 * 3 + 0] = 9e5  # leg 4: p_d > 2 p_m -> p_n < 0
+    # leg 4: p_d > 2 (p_m + p_atm) -> p_n < -p_atm, beyond even the continuous extension of the
+    # equations past the domain's end (docs/model.md 11)
+    x[5 * 3 + 0] = 1.1e6
     inst.set_states(x)
     with pytest.raises(FMICallException) as e:
         inst.derivatives()
     assert e.value.status == DISCARD
-    assert "leg 4: chamber pressure p_n" in inst.texts()[-1]
+    assert "leg 4: chamber pressure p_n" in inst.texts()[-1] and "far beyond the end" in inst.texts()[-1]
     # outputs of that state are refused too, with the same reason
     with pytest.raises(FMICallException):
         inst.get("pose.z")
