@@ -67,20 +67,25 @@ def initial_state(params, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0)):
 
 
 def _check_domain(params, X):
-    """docs/model.md s. 11: refuse non-positive pressures/volumes and leg lengths out of range."""
+    """docs/model.md s. 11: refuse chamber pressures <= -p_atm, non-positive volumes and leg
+    lengths out of range.  Pressures between -p_atm and p_floor are evaluated as the equations'
+    continuous extension (s. 11; the orifice law of s. 8.1 then sees choked inflow): the domain
+    event ends a simulation before such a state is accepted, but a solver's trial step may reach
+    one."""
     L = legs.stroke(params)
     pp, pn = legs.chamber_pressures(params, X[:, P_D])
     vp, vn = legs.chamber_volumes(params, X[:, X_POS])
     dlo, dhi = params["d_min"] - 0.05 * L, params["d_max"] + 0.05 * L
-    bad_p = ~((pp > 0.0) & (pn > 0.0))
+    p_lo = -params["p_atm"]
+    bad_p = ~((pp > p_lo) & (pn > p_lo))
     bad_v = ~((vp > 0.0) & (vn > 0.0))
     bad_d = ~((X[:, D] >= dlo) & (X[:, D] <= dhi))
     if not (bad_p.any() or bad_v.any() or bad_d.any()):
         return
     for i in range(N_LEGS):
         if bad_p[i]:
-            raise ModelDomainError(f"leg {i + 1}: chamber pressure not positive (p_p = {pp[i]:.6g} Pa, "
-                                   f"p_n = {pn[i]:.6g} Pa)")
+            raise ModelDomainError(f"leg {i + 1}: chamber pressure <= -p_atm = {p_lo:.6g} Pa "
+                                   f"(p_p = {pp[i]:.6g} Pa, p_n = {pn[i]:.6g} Pa)")
         if bad_v[i]:
             raise ModelDomainError(f"leg {i + 1}: chamber volume not positive (v_p = {vp[i]:.6g} m3, "
                                    f"v_n = {vn[i]:.6g} m3)")

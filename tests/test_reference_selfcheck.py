@@ -500,9 +500,21 @@ def test_initial_state_unreachable_names_the_leg():
 def test_domain_errors(P0):
     x0 = ref.initial_state(P0)
     x = x0.copy()
-    x[5 * 2 + 0] = 2.1 * P0["p_m"]                 # leg 3: p_n = p_m - p_d/2 < 0
+    x[5 * 2 + 0] = 2 * (P0["p_m"] + 1.01 * P0["p_atm"])   # leg 3: p_n = -1.01 p_atm
     with pytest.raises(ref.ModelDomainError, match="leg 3"):
         ref.derivatives(P0, x, np.zeros(6))
+    # between -p_atm and p_floor: the continuous extension is evaluated (model.md s. 11), the
+    # orifice sees choked inflow from the supply and from the atmosphere (8.1: r <= 0 <= b_cr)
+    x[5 * 2 + 0] = 2 * (P0["p_m"] + 0.05 * P0["p_atm"])   # p_n = -0.05 p_atm
+    for u3 in (-10.0, 10.0):
+        u = np.zeros(6)
+        u[2] = u3
+        assert np.all(np.isfinite(ref.derivatives(P0, x, u)))
+    mp, mn, _ = legs.mass_flows(P0, x[10], -10.0)
+    K = ref.valve.conductance_K(P0)
+    assert mn == K * P0["p_s"] and mp < 0      # V < 0: n fed from the supply, choked
+    mp, mn, _ = legs.mass_flows(P0, x[10], 10.0)
+    assert mn == K * P0["p_atm"]               # V > 0: n "exhausts" to atmosphere: choked inflow
     x = x0.copy()
     x[5 * 4 + 3] = P0["d_max"] + 0.1               # leg 5 beyond the allowed length
     with pytest.raises(ref.ModelDomainError, match="leg 5"):
