@@ -26,11 +26,15 @@ OTHER_OUT = ([f"pose.{n}" for n in ("x", "y", "z", "alpha", "beta", "gamma")]
 def _pressure_draws(rng, P):
     """p_d per leg: mostly random within +-7.5e5 Pa (chambers from 2.5e4 to 7.75e5 Pa: reverse
     flow into the supply above p_s, air drawn in below p_atm), some on the region boundaries of
-    the orifice law (a chamber at r = r_lam and r = b_cr of a path, exactly at p_s or p_atm)."""
+    the orifice law (a chamber at r = r_lam and r = b_cr of a path, exactly at p_s or p_atm), and
+    chambers at 0, -0.05 and -0.6 p_atm, where docs/model.md 11 evaluates the equations'
+    continuous extension (a solver's trial step beyond the domain event)."""
     p_m, p_s, p_atm = P["p_m"], P["p_s"], P["p_atm"]
     special = [2 * (p_s - p_m), 2 * (p_s * P["r_lam"] - p_m), 2 * (p_s * P["b_cr"] - p_m),
                2 * (p_m - p_atm), 2 * (p_m - p_atm / P["r_lam"]), 2 * (p_m - p_atm / P["b_cr"]),
-               2 * (p_s * 0.9999 - p_m)]
+               2 * (p_s * 0.9999 - p_m),
+               # a chamber at 0 and below: the continuous extension of model.md s. 11
+               2 * p_m, 2 * (p_m + 0.05 * p_atm), 2 * (p_m + 0.6 * p_atm)]
     pd = rng.uniform(-7.5e5, 7.5e5, 6)
     k = rng.integers(0, 3)
     pd[:k] = rng.choice(special, k) * rng.choice([-1, 1], k)
