@@ -253,9 +253,6 @@ def test_saturation_pressure_is_the_analytic_limit(fmu_path, sign):
 # chambers' 2 A_pn p_m (docs/model.md 8.4; the case of test_domain_end.py, made asymmetric by the
 # moment so that one leg's chamber empties first, not six at once, which would leave the leg
 # named in the message to rounding).
-# Only Co-Simulation is compared: through fmpy's Model Exchange driver a CVODE trial point beyond
-# p_n = 0 can come before the z_dom root, and fmpy's Python right-hand side cannot report
-# fmi2Discard to CVODE as a recoverable error (see the issue-8 reference report).
 DOM_T = np.round(np.arange(0.0, 0.3 + DT / 2, DT), 12)
 DOM_U = np.zeros((len(DOM_T), 12))
 DOM_U[:, 8] = np.where(DOM_T >= 0.01, -8000.0, 0.0)
@@ -297,3 +294,22 @@ def test_domain_end_cs_matches_reference(fmu_path, domain_end_reference):
     assert f"leg {leg}" in reasons[0], (reasons[0], b["reason"])
     pb = min(b[n][-1] for n in DOM_OUT)
     assert abs(pb - 0.01 * ref.load_params()["p_atm"]) < 1.0, pb
+
+
+def test_domain_end_me_matches_reference(fmu_path, domain_end_reference):
+    """Model Exchange (fmpy.simulate_fmu, rtol 1e-9): the run ends at the z_dom root
+    (terminateSimulation), reason logged once naming the same leg; stop time within 1e-6 s of the
+    reference's (the bound of the other event-time comparisons; fmpy's ME input handling moves
+    the load step by ~1e-7 s), lowest chamber pressure p_floor within 1 Pa in both. Measured:
+    0.0434675245 s vs 0.0434675255 s (1e-9 s). (Before model.md 11 evaluated the continuous
+    extension below p_floor, fmpy's CVODE trial steps beyond p_n = 0 made this run fail.)"""
+    b = domain_end_reference
+    a, reasons = _fmu_domain_end(fmu_path, "ModelExchange")
+    t_fmu = float(a["time"][-1])
+    assert t_fmu < DOM_T[-1] and abs(t_fmu - b["t_stop"]) < 1e-6, (t_fmu, b["t_stop"])
+    assert len(reasons) == 1, reasons
+    leg = int(b["reason"].split("leg ")[1].split(":")[0])
+    assert f"leg {leg}" in reasons[0], (reasons[0], b["reason"])
+    p_floor = 0.01 * ref.load_params()["p_atm"]
+    assert abs(min(a[n][-1] for n in DOM_OUT) - p_floor) < 1.0
+    assert abs(min(b[n][-1] for n in DOM_OUT) - p_floor) < 1.0
