@@ -12,6 +12,8 @@ visibility), then zips the FMU:
 
 Usage: python3 build_fmu.py [--build-dir build/release] [--out dist/StewartPneumatic.fmu]
                             [--sanitize]   (ASan+UBSan build of the C unit tests; no FMU zipped)
+                            [--no-system]  (plant only; by default tools/build_system.py then builds
+                                            dist/StewartController.fmu, StewartClosedLoop.ssp and .fmu)
 """
 import argparse
 import html
@@ -88,11 +90,17 @@ def main() -> None:
     ap.add_argument("--build-dir", type=Path, default=None)
     ap.add_argument("--out", type=Path, default=ROOT / "dist" / f"{MODEL_IDENTIFIER}.fmu")
     ap.add_argument("--sanitize", action="store_true", help="ASan+UBSan build of the C tests only")
+    ap.add_argument("--no-system", action="store_true",
+                    help="plant FMU only (skip dist/StewartController.fmu, StewartClosedLoop.ssp/.fmu)")
     a = ap.parse_args()
     build_dir = a.build_dir or ROOT / "build" / ("asan" if a.sanitize else "release")
     build(build_dir.resolve(), a.sanitize)
     if not a.sanitize:
         package(build_dir.resolve(), a.out.resolve())
+        if not a.no_system:  # issue 11: controller FMU, SSP and container FMU (tools/build_system.py)
+            sys.path.insert(0, str(ROOT / "tools"))
+            import build_system
+            build_system.build_all(a.out.resolve(), a.out.resolve().parent, (build_dir.parent / "controller").resolve())
 
 
 if __name__ == "__main__":

@@ -212,14 +212,24 @@ def csv_columns():
     return cols
 
 
-def simulate_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, interface="cs"):
+def simulate_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, interface="cs",
+                         controller_fmu=None):
     """Run the closed loop; returns (structured array with csv_columns(), FMU messages, u_max).
     Row k holds the sample at t_k = k Ts: reference, measured outputs, and the voltage u_k that
-    the controller computed from them and held on [t_k, t_k+1)."""
+    the controller computed from them and held on [t_k, t_k+1).
+
+    controller_fmu: drive dist/StewartController.fmu (the same algorithm in C, with `gains`) in
+    place of LegPID, stepped like a co-simulation master does (stewartpneumatic.system): both FMUs
+    step from the values at t_k, so u_k is the controller's output of sample k-1 (one sample of
+    computation delay; row k then holds that u_k)."""
     gains = gains or Gains()
     cls = {"cs": CSPlant, "me": Plant}[interface]
     plant = cls(ensure_fmu(fmu_path), rtol=rtol, instance_name="default_scenario")
+    ctl = None
     try:
+        if controller_fmu is not None:
+            from stewartpneumatic.system import ControllerFMU
+            ctl = ControllerFMU(controller_fmu, params=asdict(gains))
         par = {v.name: float(v.start) for v in plant.md.modelVariables
                if v.causality == "parameter" and v.start is not None}
         u_max = par["u_max"]
@@ -239,17 +249,25 @@ def simulate_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL,
             if k > 0:
                 plant.advance(tk)
                 y = plant.get(out_names)
+                if ctl is not None:
+                    ctl.advance(tk)  # sample k-1, from the inputs set at t_k-1
             q_ref, q_ref_dot = reference_pose(tk, pose0)
             d_ref = ik(a, b, q_ref)[0]
             d_ref_dot = leg_rates(a, b, q_ref, q_ref_dot)
-            u = pid.update(d_ref, d_ref_dot, y[6:12])
+            if ctl is None:
+                u = pid.update(d_ref, d_ref_dot, y[6:12])
+            else:
+                u = ctl.u()
+                ctl.set_inputs(q_ref, q_ref_dot, y[6:12])
             data[k] = np.concatenate([[tk], q_ref, y[:6], d_ref, y[6:12], u, y[12:18]])
             if k < n - 1:
                 plant.set(dict(zip(u_names, u)))  # held on [t_k, t_k+1), CVODE restarted
-        messages = list(plant.messages)
+        messages = list(plant.messages) + (list(ctl.messages) if ctl is not None else [])
 
     finally:
         plant.close()
+        if ctl is not None:
+            ctl.close()
     rec = np.rec.fromarrays(data.T, dtype=[(c, np.float64) for c in cols])
     return rec, messages, u_max
 

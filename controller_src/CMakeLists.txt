@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.16)
+project(StewartController C)
+
+# The controller FMU's shared library. Normally driven by ../tools/build_system.py; usable alone:
+#   cmake -S controller_src -B build/controller -DFMI_HEADERS_DIR=<fmpy>/c-code && cmake --build build/controller
+# The inverse kinematics is the plant's own (../fmu_src/physics.c, with linalg.c that it uses),
+# compiled into the controller: shared C, not a copy.
+
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+
+option(CT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+set(FMI_HEADERS_DIR "" CACHE PATH "Directory with fmi2Functions.h (fmpy/c-code)")
+if(NOT EXISTS "${FMI_HEADERS_DIR}/fmi2Functions.h")
+  message(FATAL_ERROR "fmi2Functions.h not found in '${FMI_HEADERS_DIR}' (pass -DFMI_HEADERS_DIR=<fmpy>/c-code)")
+endif()
+
+set(PLANT_SRC "${CMAKE_CURRENT_SOURCE_DIR}/../fmu_src")
+set(GEN_DIR "${CMAKE_CURRENT_BINARY_DIR}/generated")
+file(MAKE_DIRECTORY "${GEN_DIR}")
+add_custom_command(
+  OUTPUT "${GEN_DIR}/ct_vars.h"
+  COMMAND ${Python3_EXECUTABLE} "${CMAKE_CURRENT_SOURCE_DIR}/gen_vars.py" "${CMAKE_CURRENT_SOURCE_DIR}/modelDescription.xml" "${GEN_DIR}/ct_vars.h"
+  DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/modelDescription.xml" "${CMAKE_CURRENT_SOURCE_DIR}/gen_vars.py"
+  COMMENT "Generating ct_vars.h from the controller's modelDescription.xml")
+add_custom_target(ct_vars DEPENDS "${GEN_DIR}/ct_vars.h")
+
+set(CT_WARNINGS -Wall -Wextra -Werror)
+if(CT_SANITIZE)
+  set(CT_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+endif()
+
+add_library(StewartController SHARED fmi2_glue_ctrl.c controller.c "${PLANT_SRC}/physics.c" "${PLANT_SRC}/linalg.c")
+add_dependencies(StewartController ct_vars)
+target_include_directories(StewartController PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${GEN_DIR}" "${FMI_HEADERS_DIR}")
+target_compile_options(StewartController PRIVATE ${CT_WARNINGS} ${CT_SAN_FLAGS})
+target_link_libraries(StewartController PRIVATE m ${CT_SAN_FLAGS})
+# only the fmi2* entry points are exported
+set_target_properties(StewartController PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,277 @@
+#!/usr/bin/env python3
+"""Build the system-level artefacts around the plant FMU (issue 11):
+
+    dist/StewartController.fmu   the discrete leg controller (controller_src/, FMI 2.0 CS)
+    dist/StewartClosedLoop.ssp   controller + plant as an SSP 1.0 system (SystemStructure.ssd,
+                                 resources/StewartClosedLoop.ssv, both FMUs in resources/)
+    dist/StewartClosedLoop.fmu   the same system as one FMU, made by fmu-manipulation-toolbox's
+                                 fmucontainer from that SSP (internal fixed step 1 ms)
+
+The SSD is generated from the two modelDescriptions: controller outputs u[i] -> plant inputs u[i],
+plant outputs leg[i].d -> controller inputs d_meas[i]; the reference pose and its rate (controller
+inputs ref.*, ref_dot.*) and the plant's external wrench (F_ext[*], M_ext[*], the disturbance) are
+the system's inputs; the platform pose, the leg forces and lengths and the valve commands are its
+outputs. Called by build_fmu.py after the plant is built; usable alone:
+
+    .venv/bin/python tools/build_system.py [--plant dist/StewartPneumatic.fmu] [--dist dist]
+"""
+import argparse
+import html
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+ROOT = Path(__file__).resolve().parents[1]
+CTRL_SRC = ROOT / "controller_src"
+CONTROLLER_ID = "StewartController"
+SYSTEM_NAME = "StewartClosedLoop"
+STEP_SIZE = 1e-3  # communication step of the SSP master and the container's internal step [s]
+CTRL_SOURCES = [(CTRL_SRC, "fmi2_glue_ctrl.c"), (CTRL_SRC, "controller.c"), (CTRL_SRC, "controller.h"),
+                (ROOT / "fmu_src", "physics.c"), (ROOT / "fmu_src", "physics.h"),
+                (ROOT / "fmu_src", "linalg.c"), (ROOT / "fmu_src", "linalg.h")]
+SSD_NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+          'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"')
+SSV_NS = ('xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+          'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"')
+POSE = ("x", "y", "z", "alpha", "beta", "gamma")
+# controller parameters written to the .ssv (the tunable gains and the sample time)
+SSV_CONTROLLER_PARAMS = ("Ts", "Kp", "Ki", "Kd", "Tf", "Kff", "Tt")
+
+
+def run(cmd, **kw):
+    print("+", " ".join(str(c) for c in cmd), flush=True)
+    subprocess.run([str(c) for c in cmd], check=True, **kw)
+
+
+def fmi_headers_dir() -> Path:
+    import fmpy
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+def cmake_exe() -> str:
+    return "/usr/bin/cmake" if Path("/usr/bin/cmake").exists() else (shutil.which("cmake") or "cmake")
+
+
+# --------------------------------------------------------------------------- controller FMU
+def build_controller(build_dir: Path, sanitize: bool = False) -> None:
+    cmake = cmake_exe()
+    run([cmake, "-S", CTRL_SRC, "-B", build_dir, "-DCMAKE_BUILD_TYPE=" + ("Debug" if sanitize else "Release"),
+         "-DCMAKE_C_COMPILER=gcc", f"-DFMI_HEADERS_DIR={fmi_headers_dir()}",
+         f"-DPython3_EXECUTABLE={sys.executable}", "-DCT_SANITIZE=" + ("ON" if sanitize else "OFF")])
+    run([cmake, "--build", build_dir, "--parallel", str(os.cpu_count() or 2)])
+
+
+def package_controller(build_dir: Path, out: Path) -> None:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".fmu.tmp")
+    doc = ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>StewartController</title></head><body>"
+           "<h1>StewartController</h1><p>Discrete per-leg PID + leg-rate feed-forward controller of the "
+           "StewartPneumatic platform (FMI 2.0 Co-Simulation). See the StewartPneumatic README, section "
+           "'System-level co-simulation'.</p><pre>"
+           + html.escape((CTRL_SRC / "controller.h").read_text()) + "</pre></body></html>\n")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.write(CTRL_SRC / "modelDescription.xml", "modelDescription.xml")
+        z.write(build_dir / f"{CONTROLLER_ID}.so", f"binaries/linux64/{CONTROLLER_ID}.so")
+        for d, s in CTRL_SOURCES:
+            z.write(d / s, f"sources/{s}")
+        z.write(build_dir / "generated" / "ct_vars.h", "sources/ct_vars.h")
+        z.writestr("documentation/index.html", doc)
+    tmp.replace(out)
+    print(f"wrote {out}")
+
+
+# --------------------------------------------------------------------------- SSP
+def _variables(fmu: Path):
+    from fmpy import read_model_description
+    md = read_model_description(str(fmu), validate=False)
+    return md, {v.name: v for v in md.modelVariables}
+
+
+def system_interface(plant_fmu: Path, controller_fmu: Path):
+    """The system's connections and connectors from the two modelDescriptions. Returns
+    (links, inputs, outputs, ctrl_md, plant_md): links (start element, start connector, end
+    element, end connector); inputs (system connector, element, connector); outputs (element,
+    connector, system connector)."""
+    pmd, pv = _variables(plant_fmu)
+    cmd, cv = _variables(controller_fmu)
+    links, inputs, outputs = [], [], []
+    n_legs = sum(1 for n in cv if n.startswith("d_meas["))
+    for i in range(1, n_legs + 1):
+        for name, var in ((f"u[{i}]", pv), (f"leg[{i}].d", pv), (f"d_meas[{i}]", cv), (f"u[{i}]", cv)):
+            if name not in var:
+                raise SystemExit(f"build_system.py: {name} missing from a modelDescription")
+        if pv[f"u[{i}]"].causality != "input" or cv[f"u[{i}]"].causality != "output":
+            raise SystemExit(f"build_system.py: u[{i}] must be a controller output and a plant input")
+        links.append(("controller", f"u[{i}]", "plant", f"u[{i}]"))
+        links.append(("plant", f"leg[{i}].d", "controller", f"d_meas[{i}]"))
+    for v in cmd.modelVariables:  # the reference: every other controller input
+        if v.causality == "input" and not v.name.startswith("d_meas["):
+            inputs.append((v.name, "controller", v.name))
+    for v in pmd.modelVariables:  # the disturbance: every plant input the controller does not drive
+        if v.causality == "input" and not v.name.startswith("u["):
+            inputs.append((v.name, "plant", v.name))
+    for n in POSE:
+        outputs.append(("plant", f"pose.{n}", f"pose.{n}"))
+    for i in range(1, n_legs + 1):
+        outputs.append(("plant", f"leg[{i}].F", f"leg[{i}].F"))
+    for i in range(1, n_legs + 1):
+        outputs.append(("plant", f"leg[{i}].d", f"leg[{i}].d"))
+    for i in range(1, n_legs + 1):
+        outputs.append(("controller", f"u[{i}]", f"u[{i}]"))
+    return links, inputs, outputs, cmd, pmd
+
+
+def ssd_text(plant_fmu: Path, controller_fmu: Path) -> str:
+    links, inputs, outputs, cmd, pmd = system_interface(plant_fmu, controller_fmu)
+    q = quoteattr
+    comps = {"controller": (controller_fmu.name, cmd), "plant": (plant_fmu.name, pmd)}
+    conn = {"controller": [], "plant": []}  # connectors of each component (only connected ones)
+    for se, sc, ee, ec in links:
+        conn[se].append((sc, "output"))
+        conn[ee].append((ec, "input"))
+    for sys_c, e, c in inputs:
+        conn[e].append((c, "input"))
+    for e, c, sys_c in outputs:
+        if (c, "output") not in conn[e]:
+            conn[e].append((c, "output"))
+    L = ['<?xml version="1.0" encoding="UTF-8"?>',
+         f'<ssd:SystemStructureDescription {SSD_NS} version="1.0" name="{SYSTEM_NAME}" '
+         f'generationTool="StewartPneumatic tools/build_system.py">',
+         f'  <ssd:System name="{SYSTEM_NAME}" description="Stewart platform closed loop: the discrete leg '
+         f'controller around the electro-pneumatic plant">',
+         "    <ssd:Connectors>"]
+    for sys_c, _, _ in inputs:
+        L.append(f'      <ssd:Connector name={q(sys_c)} kind="input"><ssc:Real/></ssd:Connector>')
+    for _, _, sys_c in outputs:
+        L.append(f'      <ssd:Connector name={q(sys_c)} kind="output"><ssc:Real/></ssd:Connector>')
+    L += ["    </ssd:Connectors>",
+          "    <ssd:ParameterBindings>",
+          f'      <ssd:ParameterBinding type="application/x-ssp-parameter-set" source="resources/{SYSTEM_NAME}.ssv"/>',
+          "    </ssd:ParameterBindings>",
+          "    <ssd:Elements>"]
+    for name, (src, md) in comps.items():
+        L.append(f'      <ssd:Component name="{name}" type="application/x-fmu-sharedlibrary" source="resources/{src}"'
+                 f' description={q(md.description or "")}>')
+        L.append("        <ssd:Connectors>")
+        for c, kind in conn[name]:
+            L.append(f'          <ssd:Connector name={q(c)} kind="{kind}"><ssc:Real/></ssd:Connector>')
+        L += ["        </ssd:Connectors>", "      </ssd:Component>"]
+    L += ["    </ssd:Elements>", "    <ssd:Connections>"]
+    for se, sc, ee, ec in links:
+        L.append(f'      <ssd:Connection startElement="{se}" startConnector={q(sc)} endElement="{ee}" endConnector={q(ec)}/>')
+    for sys_c, e, c in inputs:
+        L.append(f'      <ssd:Connection startConnector={q(sys_c)} endElement="{e}" endConnector={q(c)}/>')
+    for e, c, sys_c in outputs:
+        L.append(f'      <ssd:Connection startElement="{e}" startConnector={q(c)} endConnector={q(sys_c)}/>')
+    L += ["    </ssd:Connections>", "  </ssd:System>",
+          '  <ssd:DefaultExperiment startTime="0.0" stopTime="5.0"/>',
+          "</ssd:SystemStructureDescription>", ""]
+    return "\n".join(L)
+
+
+def ssv_text(controller_fmu: Path) -> str:
+    _, cv = _variables(controller_fmu)
+    L = ['<?xml version="1.0" encoding="UTF-8"?>',
+         f'<ssv:ParameterSet {SSV_NS} version="1.0" name="{SYSTEM_NAME}_defaults">',
+         "  <ssv:Parameters>"]
+    for n in SSV_CONTROLLER_PARAMS:
+        L.append(f'    <ssv:Parameter name="controller.{n}"><ssv:Real value="{float(cv[n].start)!r}"/></ssv:Parameter>')
+    L += ["  </ssv:Parameters>", "</ssv:ParameterSet>", ""]
+    return "\n".join(L)
+
+
+def validate_ssd(xml_bytes: bytes, schema="SystemStructureDescription.xsd") -> list:
+    """Errors of the SSD (or SSV) against fmpy's copy of the SSP 1.0 schema ([] when valid)."""
+    import fmpy.ssp
+    from lxml import etree
+    schema = etree.XMLSchema(file=str(Path(fmpy.ssp.__file__).parent / "schema" / schema))
+    root = etree.fromstring(xml_bytes)
+    if schema.validate(root):
+        return []
+    return [f"line {e.line}: {e.message}" for e in schema.error_log]
+
+
+def package_ssp(plant_fmu: Path, controller_fmu: Path, out: Path) -> None:
+    ssd = ssd_text(plant_fmu, controller_fmu).encode()
+    ssv = ssv_text(controller_fmu).encode()
+    errors = validate_ssd(ssd) + validate_ssd(ssv, "SystemStructureParameterValues.xsd")
+    if errors:
+        raise SystemExit("build_system.py: the generated SSD/SSV does not validate against SSP 1.0:\n  "
+                         + "\n  ".join(errors))
+    tmp = out.with_suffix(".ssp.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", ssd)
+        z.writestr(f"resources/{SYSTEM_NAME}.ssv", ssv)
+        z.write(controller_fmu, f"resources/{controller_fmu.name}")
+        z.write(plant_fmu, f"resources/{plant_fmu.name}")
+    tmp.replace(out)
+    print(f"wrote {out}")
+
+
+# --------------------------------------------------------------------------- container FMU
+def build_container(ssp: Path, out: Path) -> None:
+    """fmucontainer on the SSP: only the SSP's explicit connections (no automatic links, inputs
+    or outputs), internal fixed step STEP_SIZE, the default (parallel, not sequential) schedule."""
+    with tempfile.TemporaryDirectory(prefix="sp_container_") as tmp:
+        shutil.copy(ssp, Path(tmp) / ssp.name)
+        exe = Path(sys.executable).with_name("fmucontainer")
+        cmd = [exe if exe.exists() else "fmucontainer", "-container", f"{ssp.name}:{STEP_SIZE}",
+               "-fmu-directory", tmp, "-no-auto-input", "-no-auto-output", "-no-auto-link"]
+        print("+", " ".join(str(c) for c in cmd), flush=True)
+        r = subprocess.run([str(c) for c in cmd], capture_output=True, text=True)
+        log = (r.stdout + r.stderr).splitlines()
+        # fmucontainer lists every unconnected plant output (by design: only the SSP's connections
+        # are exposed); print the rest
+        for line in log:
+            if "is not connected" not in line:
+                print("  " + line)
+        if r.returncode != 0:
+            raise SystemExit(f"build_system.py: fmucontainer failed (exit {r.returncode})")
+        built = Path(tmp) / f"{SYSTEM_NAME}.fmu"
+        if not built.exists():
+            raise SystemExit(f"build_system.py: fmucontainer did not write {built.name}")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(built, out)
+    print(f"wrote {out}")
+
+
+def build_all(plant_fmu: Path, dist: Path, build_dir: Path) -> dict:
+    """Builds the three artefacts; returns their paths and build times [s]."""
+    times = {}
+    t0 = time.perf_counter()
+    build_controller(build_dir)
+    ctrl = dist / f"{CONTROLLER_ID}.fmu"
+    package_controller(build_dir, ctrl)
+    times[ctrl.name] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ssp = dist / f"{SYSTEM_NAME}.ssp"
+    package_ssp(plant_fmu, ctrl, ssp)
+    times[ssp.name] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    cont = dist / f"{SYSTEM_NAME}.fmu"
+    build_container(ssp, cont)
+    times[cont.name] = time.perf_counter() - t0
+    for p in (ctrl, ssp, cont):
+        print(f"  {p.name}: {p.stat().st_size / 1024:.0f} KiB, built in {times[p.name]:.1f} s")
+    return {"controller": ctrl, "ssp": ssp, "container": cont, "times": times}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--plant", type=Path, default=ROOT / "dist" / "StewartPneumatic.fmu")
+    ap.add_argument("--dist", type=Path, default=ROOT / "dist")
+    ap.add_argument("--build-dir", type=Path, default=ROOT / "build" / "controller")
+    a = ap.parse_args(argv)
+    if not a.plant.exists():
+        sys.exit(f"build_system.py: {a.plant} not found: build the plant first (build_fmu.py)")
+    build_all(a.plant.resolve(), a.dist.resolve(), a.build_dir.resolve())
+
+
+if __name__ == "__main__":
+    main()
