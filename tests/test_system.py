@@ -1,0 +1,384 @@
+"""System-level co-simulation (issue 11): the controller FMU, the SSP and the container FMU.
+
+The three-way agreement test derives its bound from the stepping: the three masters (the Python
+loop of examples/default_scenario.py driving both FMUs, fmpy's simulate_ssp on the SSP, fmpy's
+simulate_fmu on the container) use the same 1 ms communication step and the same ordering (both
+FMUs step from the values at t_k; stewartpneumatic/system.py says why), and pass the values
+unchanged (float64 copies). What is left differs between them only in the rounding of the
+communication points (k*h vs. accumulated sums, <= 1e-15 s), which perturbs the plant's embedded
+CVODE run at its tolerance: each master's trajectory is the exact trajectory of the Jacobi scheme
+plus CVODE's global error E at cs.rtol = cs.atol = 1e-6, so two masters differ by at most 2 E.
+E is measured in the test as the difference between the Python loop at 1e-6 and at 1e-9. The
+bound must also be tight enough to tell orderings apart: the zero-delay loop (the default
+scenario's own controller, computing u_k from d(t_k) and applying it at once) must lie outside it.
+"""
+import math
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "examples"))
+sys.path.insert(0, str(ROOT / "tools"))
+import build_system  # noqa: E402
+import default_scenario as ds  # noqa: E402
+from stewartpneumatic import system as S  # noqa: E402
+
+DIST = ROOT / "dist"
+CTRL = DIST / "StewartController.fmu"
+SSP = DIST / "StewartClosedLoop.ssp"
+CONTAINER = DIST / "StewartClosedLoop.fmu"
+ERROR, WARNING = 3, 1
+LEGS = [f"leg[{i}].d" for i in range(1, 7)]
+US = [f"u[{i}]" for i in range(1, 7)]
+
+
+@pytest.fixture(scope="session")
+def system_built(fmu_path):
+    if not (CTRL.exists() and SSP.exists() and CONTAINER.exists()):
+        subprocess.run([sys.executable, str(ROOT / "tools" / "build_system.py")], check=True)
+    return True
+
+
+def starts(fmu):
+    md = read_model_description(str(fmu), validate=False)
+    return {v.name: v for v in md.modelVariables}
+
+
+# --------------------------------------------------------------------------- conformity
+@pytest.mark.parametrize("name", ["StewartController.fmu", "StewartClosedLoop.fmu"])
+def test_fmpy_validate_fmu(system_built, name):
+    assert validate_fmu(str(DIST / name)) == []
+
+
+@pytest.mark.parametrize("name", ["StewartController.fmu", "StewartClosedLoop.fmu"])
+def test_fmutool_check_passes(system_built, name):
+    exe = Path(sys.executable).parent / "fmutool"
+    r = subprocess.run([str(exe), "-input", str(DIST / name), "-check"], capture_output=True, text=True)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out
+    assert "compliant with FMI-2.0" in out and "No semantic error" in out, out
+
+
+def test_controller_exports_only_fmi2(system_built, tmp_path):
+    with zipfile.ZipFile(CTRL) as z:
+        z.extract("binaries/linux64/StewartController.so", tmp_path)
+    so = tmp_path / "binaries/linux64/StewartController.so"
+    out = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True).stdout
+    syms = [line.split()[-1] for line in out.splitlines() if line.strip()]
+    assert "fmi2DoStep" in syms and "fmi2Instantiate" in syms
+    assert [s for s in syms if not s.startswith("fmi2")] == []
+
+
+def test_controller_parameters_cannot_drift_from_the_plant_and_the_scenario(system_built, fmu_path):
+    c, p = starts(CTRL), starts(fmu_path)
+    for n in ("r_A", "r_B", "theta_A", "theta_B", "d_min", "d_max", "u_max"):
+        assert float(c[n].start) == float(p[n].start), n
+    for n, v in ds.asdict(ds.Gains()).items():
+        assert float(c[n].start) == v, n
+    assert float(c["Ts"].start) == ds.TS
+    pose0 = np.array([float(p[f"pose0.{n}"].start) for n in S.POSE])
+    for k, n in enumerate(S.POSE):
+        assert float(c[f"ref.{n}"].start) == pose0[k]
+    par = {n: float(p[n].start) for n in ("r_A", "r_B", "theta_A", "theta_B")}
+    d0 = ds.ik(*ds.geometry(par), pose0)[0]
+    for i in range(6):  # start of d_meas = the home leg length (to rounding of the two IKs)
+        assert abs(float(c[f"d_meas[{i + 1}]"].start) - d0[i]) < 1e-15
+
+
+# --------------------------------------------------------------------------- SSP
+def test_ssd_validates_against_the_ssp_schema(system_built):
+    with zipfile.ZipFile(SSP) as z:
+        names = z.namelist()
+        ssd = z.read("SystemStructure.ssd")
+        ssv = z.read("resources/StewartClosedLoop.ssv")
+    assert {"resources/StewartController.fmu", "resources/StewartPneumatic.fmu"} <= set(names)
+    assert build_system.validate_ssd(ssd) == []
+    assert build_system.validate_ssd(ssv, "SystemStructureParameterValues.xsd") == []
+    # the check can fail: a connection without its required endConnector is refused
+    bad = ssd.replace(b' endConnector="u[1]"', b"", 1)
+    assert bad != ssd and build_system.validate_ssd(bad) != []
+
+
+def test_ssd_connections_are_named_from_both_model_descriptions(system_built):
+    from fmpy.ssp.ssd import read_ssd
+    ssd = read_ssd(str(SSP))
+    conns = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
+    for i in range(1, 7):
+        assert ("controller", f"u[{i}]", "plant", f"u[{i}]") in conns
+        assert ("plant", f"leg[{i}].d", "controller", f"d_meas[{i}]") in conns
+    sys_in = {c.name for c in ssd.system.connectors if c.kind == "input"}
+    assert sys_in == set(S.REF_INPUTS + S.WRENCH_INPUTS)
+    sys_out = {c.name for c in ssd.system.connectors if c.kind == "output"}
+    assert set(S.OUTPUTS) == sys_out
+
+
+def test_container_interface(system_built):
+    v = starts(CONTAINER)
+    ins = {n for n, x in v.items() if x.causality == "input"}
+    outs = {n for n, x in v.items() if x.causality == "output"}
+    assert ins == set(S.REF_INPUTS + S.WRENCH_INPUTS)
+    assert outs == set(S.OUTPUTS)
+
+
+# --------------------------------------------------------------------------- the algorithm
+def test_controller_fmu_equals_the_python_leg_pid(system_built):
+    """Open loop, random inputs (with saturation and anti-windup): the C controller's output after
+    its step k equals default_scenario.LegPID.update at sample k. Tolerance: the C and numpy IKs
+    differ at rounding (~1e-16 m); through the gains (Kp 20 V/m, Kff + Kd 51 V s/m, and the
+    integral over 2000 samples) that is < 1e-11 V."""
+    rng = np.random.default_rng(11)
+    par = {n: float(starts(CTRL)[n].start) for n in ("r_A", "r_B", "theta_A", "theta_B")}
+    a, b = ds.geometry(par)
+    g = ds.Gains()
+    ctl = S.ControllerFMU(CTRL)
+    try:
+        pid = None
+        pose0 = S.POSE0
+        n = 2000
+        worst, saturated = 0.0, 0
+        for k in range(n):
+            t = k * ds.TS
+            q, qd = ds.reference_pose(t, pose0)
+            q = q + rng.normal(0, [2e-3, 2e-3, 2e-3, 5e-3, 5e-3, 5e-3])
+            d_ref = ds.ik(a, b, q)[0]
+            d_dot = ds.leg_rates(a, b, q, qd)
+            y = d_ref + rng.normal(0, 2e-3 if k < 1000 else 0.2, 6)  # large errors saturate
+            y = np.clip(y, 0.56, 0.84)
+            if pid is None:
+                pid = ds.LegPID(g, 10.0, ds.TS, y)
+            u_py = pid.update(d_ref, d_dot, y)
+            ctl.set_inputs(q, qd, y)
+            ctl.advance((k + 1) * ds.TS)
+            u_c = ctl.u()
+            worst = max(worst, float(np.max(np.abs(u_c - u_py))))
+            saturated += int(np.sum(np.abs(u_py) >= 10.0))
+            np.testing.assert_allclose(ctl.get([f"d_ref[{i}]" for i in range(1, 7)]), d_ref, rtol=0, atol=1e-14)
+        assert saturated > 100  # the anti-windup path was exercised
+        assert worst < 1e-11, worst
+    finally:
+        ctl.close()
+
+
+def test_samples_follow_ts_not_the_communication_step(system_built):
+    """h = 5 Ts does the same five samples as five steps of Ts (inputs held); h = Ts / 2 samples
+    every other step."""
+    def run(steps):
+        c = S.ControllerFMU(CTRL)
+        try:
+            q, qd = ds.reference_pose(0.7, S.POSE0)
+            c.set_inputs(q, qd, [0.69] * 6)
+            for t in steps:
+                c.advance(t)
+            return c.u(), c
+        finally:
+            c.close()
+    u5, _ = run([5e-3])
+    u1, _ = run([k * 1e-3 for k in range(1, 6)])
+    assert np.array_equal(u5, u1)
+    uh, _ = run([k * 0.5e-3 for k in range(1, 10)])  # 9 half steps: samples at 0, 1, 2, 3, 4 ms
+    assert np.array_equal(uh, u1)
+    u4, _ = run([k * 1e-3 for k in range(1, 5)])
+    assert not np.array_equal(u4, u1)
+
+
+# --------------------------------------------------------------------------- bad input, call sequence
+class Ctl:
+    """Low-level instance with the logger's messages."""
+
+    def __init__(self):
+        self.c = S.ControllerFMU.__new__(S.ControllerFMU)
+        from fmpy import extract
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        import tempfile
+        c = self.c
+        c._dir = tempfile.mkdtemp(prefix="sp_ctrl_")
+        extract(str(CTRL), c._dir)
+        c.md = read_model_description(c._dir)
+        c.vr = {v.name: v.valueReference for v in c.md.modelVariables}
+        c.messages = []
+        c._logger = fmi2CallbackLoggerTYPE(lambda e, i, s, cat, m: c.messages.append((int(s), cat.decode(), m.decode())))
+        c._callbacks = fmi2CallbackFunctions()
+        c._callbacks.logger = c._logger
+        c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=c._dir, modelIdentifier="StewartController", instanceName="t")
+        c.fmu.instantiate(callbacks=c._callbacks)
+        c.time = 0.0
+        c._u_vr = [c.vr[f"u[{i}]"] for i in range(1, 7)]
+        c._in_vr = [c.vr[n] for n in S.REF_INPUTS] + [c.vr[f"d_meas[{i}]"] for i in range(1, 7)]
+
+    def init(self, params=None):
+        self.c.fmu.setupExperiment(startTime=0.0)
+        if params:
+            self.c.set(params)
+        self.c.fmu.enterInitializationMode()
+        self.c.fmu.exitInitializationMode()
+
+    def last(self):
+        return self.c.messages[-1][2]
+
+
+@pytest.fixture
+def ctl(system_built):
+    x = Ctl()
+    yield x
+    x.c.close()
+
+
+@pytest.mark.parametrize("name,value,needle", [
+    ("Ts", 0.0, "invalid parameter Ts:"),
+    ("Tt", 0.0, "invalid parameter Tt:"),
+    ("Kp", -1.0, "invalid parameter Kp:"),
+    ("u_max", 0.0, "invalid parameter u_max:"),
+    ("d_max", 0.5, "invalid parameter d_max:"),
+    ("theta_A", 2.2, "invalid parameter theta_A:"),
+])
+def test_bad_parameter_is_refused_at_exit_initialization(ctl, name, value, needle):
+    ctl.c.fmu.setupExperiment(startTime=0.0)
+    ctl.c.set({name: value})
+    ctl.c.fmu.enterInitializationMode()
+    with pytest.raises(FMICallException) as e:
+        ctl.c.fmu.exitInitializationMode()
+    assert e.value.status == ERROR
+    assert ctl.last().startswith("fmi2ExitInitializationMode: ") and needle in ctl.last(), ctl.last()
+    ctl.c.set({name: float(starts(CTRL)[name].start)})  # fixed and retried, it initialises
+    ctl.c.fmu.exitInitializationMode()
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_non_finite_input_is_refused_and_not_applied(ctl, value):
+    ctl.init()
+    ctl.c.set({"d_meas[2]": 0.7})
+    with pytest.raises(FMICallException):
+        ctl.c.set({"d_meas[2]": value})
+    assert "for d_meas[2] is not finite; not applied" in ctl.last()
+    assert ctl.c.get(["d_meas[2]"])[0] == 0.7
+
+
+def test_fixed_parameter_refused_after_initialization_tunable_accepted(ctl):
+    ctl.init()
+    with pytest.raises(FMICallException):
+        ctl.c.set({"Ts": 2e-3})
+    assert "Ts is a fixed parameter" in ctl.last()
+    ctl.c.set({"Kp": 30.0})
+    assert ctl.c.get(["Kp"])[0] == 30.0
+    with pytest.raises(FMICallException):  # an invalid tunable value is refused, the old kept
+        ctl.c.set({"Tt": -1.0})
+    assert "invalid parameter Tt" in ctl.last() and ctl.c.get(["Tt"])[0] == 0.1
+
+
+def test_outputs_and_unknown_references_are_refused(ctl):
+    ctl.init()
+    with pytest.raises(FMICallException):
+        ctl.c.set({"u[1]": 1.0})
+    assert "u[1] is an output" in ctl.last()
+    with pytest.raises(FMICallException):
+        ctl.c.fmu.setReal([9999], [1.0])
+    assert "unknown value reference 9999" in ctl.last()
+
+
+def test_call_sequence(ctl):
+    with pytest.raises(FMICallException):  # no step before initialization
+        ctl.c.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+    assert "illegal call sequence: not allowed in Instantiated" in ctl.last()
+    ctl.init()
+    with pytest.raises(FMICallException):  # a step from another time
+        ctl.c.fmu.doStep(currentCommunicationPoint=0.5, communicationStepSize=1e-3)
+    assert "is not the FMU's time" in ctl.last()
+    with pytest.raises(FMICallException):
+        ctl.c.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=-1e-3)
+    with pytest.raises(FMICallException):  # a step that would hang the host
+        ctl.c.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e6)
+    assert "samples of Ts" in ctl.last()
+    ctl.c.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)  # still usable
+    with pytest.raises(FMICallException):
+        ctl.c.fmu.enterInitializationMode()
+    ctl.c.fmu.terminate()
+    with pytest.raises(FMICallException):
+        ctl.c.fmu.doStep(currentCommunicationPoint=1e-3, communicationStepSize=1e-3)
+    assert "not allowed in Terminated" in ctl.last()
+
+
+def test_model_exchange_is_refused(ctl):
+    """A Co-Simulation-only FMU: fmi2Instantiate with fmi2ModelExchange returns NULL with a message."""
+    from ctypes import byref
+    c = ctl.c
+    comp = c.fmu.fmi2Instantiate(b"me", 0, c.md.guid.encode(), b"", byref(c._callbacks), 0, 0)
+    assert not comp
+    assert "Co-Simulation FMU only" in ctl.last()
+    comp = c.fmu.fmi2Instantiate(b"bad", 1, b"{wrong}", b"", byref(c._callbacks), 0, 0)
+    assert not comp and "GUID does not match" in ctl.last()
+
+
+def test_implausible_measurement_closes_that_valve_and_warns(ctl):
+    ctl.init()
+    q, qd = ds.reference_pose(1.0, S.POSE0)
+    ctl.c.set_inputs(q, qd, [0.69, 0.69, 0.0, 0.69, 0.69, 0.69])
+    ctl.c.advance(1e-3)
+    u = ctl.c.u()
+    assert u[2] == 0.0 and np.all(u[[0, 1, 3, 4, 5]] != 0.0)
+    assert any(m[0] == WARNING and "d_meas[3] = 0 m is not a plausible leg length" in m[2] for m in ctl.c.messages)
+
+
+def test_unreachable_reference_is_clipped_and_warned(ctl):
+    ctl.init()
+    q = S.POSE0.copy()
+    q[2] = 1.2  # every leg longer than d_max
+    ctl.c.set_inputs(q, np.zeros(6), [0.69] * 6)
+    ctl.c.advance(1e-3)
+    np.testing.assert_array_equal(ctl.c.get([f"d_ref[{i}]" for i in range(1, 7)]), [0.85] * 6)
+    assert any("reference clipped to the stroke" in m[2] for m in ctl.c.messages)
+
+
+def test_fmu_state_rollback_is_exact(ctl):
+    ctl.init()
+    q, qd = ds.reference_pose(1.0, S.POSE0)
+    ctl.c.set_inputs(q, qd, [0.69, 0.7, 0.68, 0.69, 0.7, 0.69])
+    ctl.c.advance(1e-3)
+    s = ctl.c.fmu.getFMUstate()
+    ctl.c.advance(2e-3)
+    u1 = ctl.c.u()
+    ctl.c.fmu.setFMUstate(s)
+    ctl.c.time = 1e-3
+    ctl.c.advance(2e-3)
+    assert np.array_equal(ctl.c.u(), u1)
+    ctl.c.fmu.freeFMUstate(s)
+
+
+# --------------------------------------------------------------------------- three ways
+@pytest.fixture(scope="module")
+def three_ways(system_built):
+    T = 1.0  # 1000 samples: fade-in and the first half period (CI time ~15 s for all runs)
+    py, _ = S.python_loop(T)
+    rec_fine, _, _ = ds.simulate_closed_loop(T, rtol=1e-9, controller_fmu=S.CONTROLLER_FMU)
+    rec_zero_delay, _, _ = ds.simulate_closed_loop(T)
+    return {"python": S.from_python_record(py), "ssp": S.ssp_loop(T), "container": S.container_loop(T),
+            "fine": S.from_python_record(rec_fine), "zero_delay": S.from_python_record(rec_zero_delay)}
+
+
+def test_three_masters_give_the_same_trajectory(three_ways):
+    r = three_ways
+    E = S.max_difference(r["python"], r["fine"], LEGS)  # CVODE's global error at 1e-6
+    E_u = S.max_difference(r["python"], r["fine"], US)
+    assert 0 < E < 1e-4  # sanity: the tolerance study itself is meaningful
+    for a, b in (("python", "ssp"), ("python", "container"), ("ssp", "container")):
+        d = S.max_difference(r[a], r[b], LEGS)
+        du = S.max_difference(r[a], r[b], US)
+        assert d <= 2 * E, (a, b, d, E)
+        assert du <= 2 * E_u, (a, b, du, E_u)
+        np.testing.assert_array_equal(r[a]["time"], r[b]["time"])
+    # the bound tells orderings apart: the zero-delay loop is far outside it
+    assert S.max_difference(r["zero_delay"], r["container"], LEGS) > 10 * 2 * E
+
+
+def test_closed_loop_tracks(three_ways):
+    c = three_ways["container"]
+    m = c["time"] >= ds.T_FADE
+    ez = c["pose.z"][m] - np.array([S.reference(t)[0][2] for t in c["time"][m]])
+    assert np.sqrt(np.mean(ez ** 2)) < 1.5e-3  # the default scenario's 0.7 mm RMS, with margin for the delay
