@@ -275,3 +275,31 @@ def main(argv=None):
 
 if __name__ == "__main__":
     main()
+
+
+def build_fault_container(plant_fmu: Path, controller_fmu: Path, out: Path, open_leg: int) -> None:
+    """A variant of the container for sensor-fault tests (examples/system_test.py): the link
+    plant leg[open_leg].d -> controller d_meas[open_leg] is cut and d_meas[open_leg] becomes a
+    container input, so the master can feed the measurement (live, frozen, ...) itself. Made with
+    fmucontainer from a JSON description (the same connections as the SSP otherwise)."""
+    import json
+    links, inputs, outputs, _, _ = system_interface(plant_fmu, controller_fmu)
+    files = {"controller": controller_fmu.name, "plant": plant_fmu.name}
+    cut = ("plant", f"leg[{open_leg}].d", "controller", f"d_meas[{open_leg}]")
+    desc = {"name": out.name, "step_size": STEP_SIZE, "auto_link": False, "auto_input": False,
+            "auto_output": False, "fmu": [controller_fmu.name, plant_fmu.name],
+            "input": [[s, files[e], c] for s, e, c in inputs] + [[f"d_meas[{open_leg}]", files["controller"], f"d_meas[{open_leg}]"]],
+            "output": [[files[e], c, s] for e, c, s in outputs],
+            "link": [[files[a], b, files[c], d] for a, b, c, d in links if (a, b, c, d) != cut]}
+    with tempfile.TemporaryDirectory(prefix="sp_container_") as tmp:
+        for f in (plant_fmu, controller_fmu):
+            shutil.copy(f, Path(tmp) / f.name)
+        (Path(tmp) / "fault.json").write_text(json.dumps(desc, indent=1))
+        exe = Path(sys.executable).with_name("fmucontainer")
+        r = subprocess.run([str(exe if exe.exists() else "fmucontainer"), "-container", "fault.json",
+                            "-fmu-directory", tmp], capture_output=True, text=True)
+        built = Path(tmp) / out.name
+        if r.returncode != 0 or not built.exists():
+            raise SystemExit("build_system.py: fmucontainer failed:\n" + r.stdout + r.stderr)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(built, out)
