@@ -40,3 +40,16 @@ target_compile_options(StewartController PRIVATE ${CT_WARNINGS} ${CT_SAN_FLAGS})
 target_link_libraries(StewartController PRIVATE m ${CT_SAN_FLAGS})
 # only the fmi2* entry points are exported
 set_target_properties(StewartController PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden POSITION_INDEPENDENT_CODE ON)
+
+# C test of the glue and the algorithm linked statically (run under ASan/UBSan and valgrind by
+# tests/test_system.py)
+option(CT_BUILD_TESTS "Build the controller's C test" ON)
+if(CT_BUILD_TESTS)
+  add_executable(test_controller "${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/test_controller.c"
+                 fmi2_glue_ctrl.c controller.c "${PLANT_SRC}/physics.c" "${PLANT_SRC}/linalg.c")
+  add_dependencies(test_controller ct_vars)
+  target_include_directories(test_controller PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${GEN_DIR}"
+                             "${FMI_HEADERS_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/../tests/c")
+  target_compile_options(test_controller PRIVATE ${CT_WARNINGS} ${CT_SAN_FLAGS})
+  target_link_libraries(test_controller PRIVATE m ${CT_SAN_FLAGS})
+endif()

@@ -13,6 +13,9 @@ bound must also be tight enough to tell orderings apart: the zero-delay loop (th
 scenario's own controller, computing u_k from d(t_k) and applying it at once) must lie outside it.
 """
 import math
+import os
+import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -91,6 +94,27 @@ def test_controller_parameters_cannot_drift_from_the_plant_and_the_scenario(syst
     d0 = ds.ik(*ds.geometry(par), pose0)[0]
     for i in range(6):  # start of d_meas = the home leg length (to rounding of the two IKs)
         assert abs(float(c[f"d_meas[{i + 1}]"].start) - d0[i]) < 1e-15
+
+
+def test_controller_c_test_clean_under_asan_ubsan(system_built):
+    build = ROOT / "build" / "controller-asan"
+    build_system.build_controller(build, sanitize=True)
+    r = subprocess.run([str(build / "test_controller")], capture_output=True, text=True,
+                       env=dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
+                                UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert re.search(r"^(\d{4,}) passed, 0 failed$", r.stdout, re.M), r.stdout
+    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
+def test_controller_c_test_clean_under_valgrind(system_built):
+    exe = ROOT / "build" / "controller" / "test_controller"
+    if not exe.exists():
+        build_system.build_controller(ROOT / "build" / "controller")
+    r = subprocess.run(["valgrind", "--error-exitcode=99", "--leak-check=full",
+                        "--errors-for-leak-kinds=definite,indirect", "-q", str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
 
 
 # --------------------------------------------------------------------------- SSP
@@ -382,3 +406,30 @@ def test_closed_loop_tracks(three_ways):
     m = c["time"] >= ds.T_FADE
     ez = c["pose.z"][m] - np.array([S.reference(t)[0][2] for t in c["time"][m]])
     assert np.sqrt(np.mean(ez ** 2)) < 1.5e-3  # the default scenario's 0.7 mm RMS, with margin for the delay
+
+
+# --------------------------------------------------------------------------- examples/system_test.py
+def test_system_test_cases_pass(system_built):
+    """The test bench's payload step and frozen leg sensor (shortened to 4 s and 3 s) pass their
+    criteria, and the fault is real: the leg's true length leaves the frozen measurement."""
+    import system_test as st
+    _, ok, msg = st.case_payload(4.0)
+    assert ok, msg
+    r, ok, msg = st.case_sensor(3.0)
+    assert ok, msg
+    assert abs(r[f"leg[{st.FAULT_LEG}].d"][-1] - r["d_meas"][-1]) > 0.01, msg
+
+
+def test_closed_loop_survives_valve_saturation(system_built):
+    """A 1000 N payload step (above the 754 N one leg's valve can hold alone, shared by six legs)
+    drives valves into saturation; the container runs on (no FMU error) and the platform sags by
+    less than 20 mm (the anti-windup keeps the integral from running away: measured 7.4 mm)."""
+    w = np.zeros(4, dtype=[("time", float), ("F_ext[3]", float)])
+    w["time"] = [0.0, 1.0 - 1e-9, 1.0, 2.5]
+    w["F_ext[3]"] = [0.0, 0.0, -1000.0, -1000.0]
+    r = S.container_loop(2.5, wrench=w)
+    assert len(r) == 2501 and r["time"][-1] == pytest.approx(2.5)
+    U = np.stack([r[u] for u in US])
+    assert np.sum(np.abs(U) >= 10.0) > 10
+    ez = r["pose.z"] - np.array([S.reference(t)[0][2] for t in r["time"]])
+    assert np.max(np.abs(ez)) < 0.02
