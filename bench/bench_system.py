@@ -5,7 +5,8 @@
 
 container FMU through fmpy.simulate_fmu; SSP through fmpy.ssp.simulation.simulate_ssp; the Python
 loop of examples/default_scenario.py with its own Python controller (zero delay) and driving the
-controller FMU. Wall times on a shared machine vary with the load: run it twice.
+controller FMU. Wall times on a shared machine vary with the load (run it twice); the CPU time of the process
+(everything runs in it: fmpy, the FMUs, the container's master) much less.
 """
 import argparse
 import sys
@@ -29,9 +30,9 @@ def main():
                      ("Python loop + controller FMU", lambda: S.from_python_record(S.python_loop(T)[0])),
                      ("Python loop + Python controller (zero delay)",
                       lambda: S.from_python_record(ds.simulate_closed_loop(T)[0]))):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         runs[name] = fn()
-        print(f"{name:46s} {time.perf_counter() - t0:6.2f} s wall for {T:g} s")
+        print(f"{name:46s} {time.perf_counter() - t0:6.2f} s wall, {time.process_time() - c0:6.2f} s CPU for {T:g} s")
     fine = S.from_python_record(ds.simulate_closed_loop(T, rtol=1e-9, controller_fmu=S.CONTROLLER_FMU)[0])
     legs = [f"leg[{i}].d" for i in range(1, 7)]
     k = list(runs)
