@@ -71,7 +71,7 @@ def case_sensor(duration):
         build_system.build_fault_container(S.PLANT_FMU, S.CONTROLLER_FMU, fmu, FAULT_LEG)
         md = read_model_description(str(fmu))
         vr = {v.name: v.valueReference for v in md.modelVariables}
-        unz = extract(str(fmu))
+        unz = extract(str(fmu), str(Path(d) / "unzipped"))
         c = FMU2Slave(guid=md.guid, unzipDirectory=unz, modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName="sensor")
         c.instantiate()

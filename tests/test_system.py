@@ -433,3 +433,36 @@ def test_closed_loop_survives_valve_saturation(system_built):
     assert np.sum(np.abs(U) >= 10.0) > 10
     ez = r["pose.z"] - np.array([S.reference(t)[0][2] for t in r["time"]])
     assert np.max(np.abs(ez)) < 0.02
+
+
+def test_container_refuses_bad_input_with_the_component_message(system_built):
+    """The container passes an input straight to its component, whose discipline applies: a
+    non-finite reference or wrench is refused (fmi2Error) and not applied; the container steps on.
+    (fmucontainer logs as logger(..., "%s", text): a ctypes logger sees the format only, so the
+    component's message is checked by its count, one per refusal and component.)"""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+    import tempfile
+    md = read_model_description(str(CONTAINER))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    msgs = []
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(lambda e, i, s, c, m: msgs.append(m.decode()))
+    with tempfile.TemporaryDirectory() as d:
+        extract(str(CONTAINER), d)
+        c = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="x")
+        c.instantiate(callbacks=cb)
+        c.setupExperiment(startTime=0.0)
+        c.enterInitializationMode()
+        c.exitInitializationMode()
+        c.doStep(0.0, 1e-3)
+        for name in ("ref.z", "F_ext[3]"):
+            n0 = len(msgs)
+            with pytest.raises(FMICallException) as e:
+                c.setReal([vr[name]], [float("nan")])
+            assert e.value.status == ERROR and len(msgs) > n0
+        c.doStep(1e-3, 1e-3)
+        z = c.getReal([vr["pose.z"]])[0]
+        assert math.isfinite(z) and abs(z - 0.6) < 1e-6
+        c.terminate()
+        c.freeInstance()
