@@ -104,7 +104,7 @@ def case_sensor(duration):
                 out = out[: k + 1]
                 break
         c.terminate()
-        c.freeInstance()
+        c.fmi2FreeInstance(c.component)  # not freeInstance: see tests/harness.py (freeLibrary)
     legs = np.stack([out[f"leg[{i}].d"] for i in range(1, 7)])
     in_range = bool(np.all((legs >= D_MIN - 0.015) & (legs <= D_MAX + 0.015)))
     healthy = [i for i in range(1, 7) if i != FAULT_LEG]

@@ -465,4 +465,4 @@ def test_container_refuses_bad_input_with_the_component_message(system_built):
         z = c.getReal([vr["pose.z"]])[0]
         assert math.isfinite(z) and abs(z - 0.6) < 1e-6
         c.terminate()
-        c.freeInstance()
+        c.fmi2FreeInstance(c.component)  # not freeInstance: see tests/harness.py (freeLibrary)
