@@ -23,6 +23,8 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT / "tools"))
+from build_sundials import build_sundials  # noqa: E402  (SUNDIALS 6.4.1 from Debian's source package)
 MODEL_IDENTIFIER = "StewartPneumatic"
 SOURCES = ["fmi2_glue.c", "physics.c", "physics.h", "linalg.c", "linalg.h", "integrator.c", "integrator.h"]
 DOCS = ["model.md", "errata.md", "validation.md", "reference.md"]
@@ -49,7 +51,9 @@ def run(cmd):
 
 def build(build_dir: Path, sanitize: bool) -> None:
     cmake = cmake_exe()
+    sundials = build_sundials("linux64")
     run([cmake, "-S", ROOT / "fmu_src", "-B", build_dir,
+         f"-DSUNDIALS_ROOT={sundials}",
          "-DCMAKE_BUILD_TYPE=" + ("Debug" if sanitize else "Release"),
          "-DCMAKE_C_COMPILER=gcc",
          f"-DFMI_HEADERS_DIR={fmi_headers_dir()}",

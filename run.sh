@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # StewartPneumatic quick start.
-#   ./run.sh demo   set up (Python venv; system packages gcc, cmake, SUNDIALS, valgrind if missing),
+#   ./run.sh demo   set up (Python venv; system packages gcc, cmake, valgrind, mingw-w64, wine64,
+#                   dpkg-dev and a deb-src line for SUNDIALS' source package, if missing),
 #                   build dist/StewartPneumatic.fmu
 #                   and run the default scenario: results/default_scenario.csv and .png
 #   ./run.sh test   set up, build, and run the whole test suite
@@ -8,16 +9,40 @@ set -euo pipefail
 cd "$(dirname "$0")"
 VENV=.venv
 
+DEB_SRC_LIST=/etc/apt/sources.list.d/stewartpneumatic-deb-src.sources
+
 setup_system() {
-  local missing=()
+  local missing=() update=0
   command -v gcc >/dev/null || missing+=(gcc)
   [ -x /usr/bin/cmake ] || command -v cmake >/dev/null || missing+=(cmake)
   command -v valgrind >/dev/null || missing+=(valgrind)
   command -v nm >/dev/null || missing+=(binutils)
-  [ -f /usr/include/cvode/cvode.h ] && [ -f /usr/lib/x86_64-linux-gnu/libsundials_cvode.a ] || missing+=(libsundials-dev)
-  if [ ${#missing[@]} -gt 0 ]; then
+  # dpkg-source unpacks Debian's SUNDIALS source package (tools/build_sundials.py)
+  command -v dpkg-source >/dev/null || missing+=(dpkg-dev)
+  command -v xz >/dev/null || missing+=(xz-utils)
+  # the system SUNDIALS is not linked (the FMU carries its own build, tools/build_sundials.py);
+  # it is installed so that the sources/ test can show that no system SUNDIALS header took part
+  [ -f /usr/include/cvode/cvode.h ] || missing+=(libsundials-dev)
+  # win64: MinGW-w64 cross compiler and Wine (tests the DLL headless)
+  command -v x86_64-w64-mingw32-gcc >/dev/null || missing+=(gcc-mingw-w64-x86-64)
+  [ -x /usr/lib/wine/wine64 ] || command -v wine64 >/dev/null || missing+=(wine64)
+  # SUNDIALS' source comes from Debian's source package: apt-get source needs a deb-src line
+  # for the release the machine runs
+  if ! grep -rqs '^Types: *deb-src\|^deb-src ' /etc/apt/sources.list /etc/apt/sources.list.d/; then
     if [ "$(id -u)" = 0 ]; then
-      apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"
+      local suite
+      suite=$(. /etc/os-release && echo "${VERSION_CODENAME:-bookworm}")
+      printf 'Types: deb-src\nURIs: http://deb.debian.org/debian\nSuites: %s\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' \
+        "$suite" > "$DEB_SRC_LIST"
+      update=1
+    else
+      echo "run.sh: warning: no deb-src line; tools/build_sundials.py needs one unless its cache holds the source" >&2
+    fi
+  fi
+  if [ ${#missing[@]} -gt 0 ] || [ $update = 1 ]; then
+    if [ "$(id -u)" = 0 ]; then
+      apt-get update -qq
+      [ ${#missing[@]} -eq 0 ] || DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
     else
       echo "run.sh: please install: ${missing[*]}" >&2; exit 1
     fi

@@ -40,23 +40,47 @@ add_custom_command(
 add_custom_target(model_vars DEPENDS "${GEN_DIR}/model_vars.h")
 
 set(SP_WARNINGS -Wall -Wextra -Werror)
+if(WIN32)
+  set(SP_LIBM "")   # MinGW: the math functions are in the C runtime
+else()
+  set(SP_LIBM m)
+endif()
 if(SP_SANITIZE)
   set(SP_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 endif()
 
-# SUNDIALS (Debian's libsundials-dev): CVODE for Co-Simulation, linked statically into the FMU.
-find_path(SUNDIALS_INCLUDE_DIR cvode/cvode.h REQUIRED)
+# SUNDIALS, linked statically into the FMU. build_fmu.py passes SUNDIALS_ROOT, the prefix of our own
+# static build from Debian's source package (tools/build_sundials.py), and then nothing else is
+# searched; without SUNDIALS_ROOT the system's libsundials-dev is used (standalone use of this file).
+set(SUNDIALS_ROOT "" CACHE PATH "Prefix of a static SUNDIALS 6.4.1 build (tools/build_sundials.py)")
 set(SUNDIALS_LIBS)
-foreach(lib sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
-  find_library(SUNDIALS_${lib} NAMES lib${lib}.a REQUIRED)
-  list(APPEND SUNDIALS_LIBS ${SUNDIALS_${lib}})
-endforeach()
+if(SUNDIALS_ROOT)
+  set(SUNDIALS_INCLUDE_DIR "${SUNDIALS_ROOT}/include")
+  if(NOT EXISTS "${SUNDIALS_INCLUDE_DIR}/cvode/cvode.h")
+    message(FATAL_ERROR "SUNDIALS_ROOT=${SUNDIALS_ROOT} has no include/cvode/cvode.h")
+  endif()
+  foreach(lib sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
+    if(NOT EXISTS "${SUNDIALS_ROOT}/lib/lib${lib}.a")
+      message(FATAL_ERROR "SUNDIALS_ROOT=${SUNDIALS_ROOT} has no lib/lib${lib}.a")
+    endif()
+    list(APPEND SUNDIALS_LIBS "${SUNDIALS_ROOT}/lib/lib${lib}.a")
+  endforeach()
+else()
+  find_path(SUNDIALS_INCLUDE_DIR cvode/cvode.h REQUIRED)
+  foreach(lib sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
+    find_library(SUNDIALS_${lib} NAMES lib${lib}.a REQUIRED)
+    list(APPEND SUNDIALS_LIBS ${SUNDIALS_${lib}})
+  endforeach()
+endif()
+message(STATUS "SUNDIALS headers: ${SUNDIALS_INCLUDE_DIR}")
 
 add_library(sp_physics STATIC physics.c linalg.c integrator.c)
 set_target_properties(sp_physics PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
 target_include_directories(sp_physics PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}" "${SUNDIALS_INCLUDE_DIR}")
 target_compile_options(sp_physics PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
-target_link_libraries(sp_physics PUBLIC ${SUNDIALS_LIBS} m ${SP_SAN_FLAGS})
+# SUNDIALS_STATIC_DEFINE: the headers declare plain (not dllimport) functions, the libraries are static
+target_compile_definitions(sp_physics PUBLIC SUNDIALS_STATIC_DEFINE)
+target_link_libraries(sp_physics PUBLIC ${SUNDIALS_LIBS} ${SP_LIBM} ${SP_SAN_FLAGS})
 
 add_library(StewartPneumatic SHARED fmi2_glue.c)
 add_dependencies(StewartPneumatic model_vars)
@@ -67,7 +91,15 @@ target_link_libraries(StewartPneumatic PRIVATE sp_physics)
 # SUNDIALS libraries by --exclude-libs (so a host that loads its own SUNDIALS, like fmpy, cannot
 # clash with ours).
 set_target_properties(StewartPneumatic PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden)
-target_link_options(StewartPneumatic PRIVATE -Wl,--exclude-libs,ALL)
+# The link map records every object and archive member that went into the binary: build_fmu.py
+# derives the FMU's sources/ and <SourceFiles> from it.
+target_link_options(StewartPneumatic PRIVATE -Wl,--exclude-libs,ALL
+                    "-Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/StewartPneumatic.map")
+if(WIN32)
+  # win64 (MinGW-w64): no MinGW runtime DLL at run time (libgcc static); only the fmi2* functions,
+  # declared __declspec(dllexport) by fmi2Functions.h, are exported.
+  target_link_options(StewartPneumatic PRIVATE -static-libgcc -static)
+endif()
 
 if(SP_BUILD_TESTS)
   enable_testing()
