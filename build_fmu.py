@@ -1,21 +1,28 @@
 #!/usr/bin/env python3
 """Build dist/StewartPneumatic.fmu.
 
-Configures and builds fmu_src/ with CMake and gcc (Release, -Wall -Wextra -Werror, hidden
-visibility), then zips the FMU:
+For each platform, SUNDIALS 6.4.1 is built (once, cached) from Debian's source package by
+tools/build_sundials.py, then fmu_src/ is configured and built with CMake (Release,
+-Wall -Wextra -Werror, hidden visibility, SUNDIALS linked statically), and the FMU is zipped:
 
-    modelDescription.xml
-    binaries/linux64/StewartPneumatic.so
-    sources/        the C sources and the generated model_vars.h (fmpy.build.build_platform_binary
-                    compiles the FMU from these alone on another platform)
-    documentation/  index.html and the docs/ pages
+    modelDescription.xml            modelDescription/modelDescription.xml with <SourceFiles> set to
+                                    the .c files the linux64 binary was linked from
+    binaries/linux64/StewartPneumatic.so    gcc, always
+    binaries/win64/StewartPneumatic.dll     x86_64-w64-mingw32-gcc, when MinGW-w64 is installed
+    sources/        the model's C sources, the generated model_vars.h and the subset of SUNDIALS
+                    they use (tools/fmu_sources.py derives it from the link map): any C compiler
+                    builds the FMU from these alone (fmpy.build.build_platform_binary)
+    documentation/  index.html, the docs/ pages, licenses/ (SUNDIALS' BSD-3-Clause licence)
 
-Usage: python3 build_fmu.py [--build-dir build/release] [--out dist/StewartPneumatic.fmu]
+Usage: python3 build_fmu.py [--platform linux64|win64 ...]  (default: linux64, and win64 when
+                                                             x86_64-w64-mingw32-gcc is found)
+                            [--build-dir build/release] [--out dist/StewartPneumatic.fmu]
                             [--sanitize]   (ASan+UBSan build of the C unit tests; no FMU zipped)
 """
 import argparse
 import html
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -24,10 +31,20 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT / "tools"))
-from build_sundials import build_sundials  # noqa: E402  (SUNDIALS 6.4.1 from Debian's source package)
+from build_sundials import build_sundials, source_tree, target_dir  # noqa: E402
+import fmu_sources  # noqa: E402
+
 MODEL_IDENTIFIER = "StewartPneumatic"
-SOURCES = ["fmi2_glue.c", "physics.c", "physics.h", "linalg.c", "linalg.h", "integrator.c", "integrator.h"]
 DOCS = ["model.md", "errata.md", "validation.md", "reference.md"]
+MINGW_CC = "x86_64-w64-mingw32-gcc"
+
+PLATFORMS = {
+    # name: (binary file, CMake options, default build dir)
+    "linux64": (f"{MODEL_IDENTIFIER}.so", ["-DCMAKE_C_COMPILER=gcc"], "build/release"),
+    "win64": (f"{MODEL_IDENTIFIER}.dll",
+              ["-DCMAKE_SYSTEM_NAME=Windows", "-DCMAKE_SYSTEM_PROCESSOR=x86_64",
+               f"-DCMAKE_C_COMPILER={MINGW_CC}", "-DSP_BUILD_TESTS=OFF"], "build/win64"),
+}
 
 
 def fmi_headers_dir() -> Path:
@@ -49,54 +66,107 @@ def run(cmd):
     subprocess.run([str(c) for c in cmd], check=True)
 
 
-def build(build_dir: Path, sanitize: bool) -> None:
+def default_platforms() -> list:
+    return ["linux64"] + (["win64"] if shutil.which(MINGW_CC) else [])
+
+
+def build(platform: str, build_dir: Path, sanitize: bool = False) -> Path:
+    """Configure and build one platform; returns its binary."""
+    binary, options, _ = PLATFORMS[platform]
     cmake = cmake_exe()
-    sundials = build_sundials("linux64")
+    sundials = build_sundials(platform)
     run([cmake, "-S", ROOT / "fmu_src", "-B", build_dir,
          f"-DSUNDIALS_ROOT={sundials}",
          "-DCMAKE_BUILD_TYPE=" + ("Debug" if sanitize else "Release"),
-         "-DCMAKE_C_COMPILER=gcc",
+         *options,
+         "-DCMAKE_EXPORT_COMPILE_COMMANDS=ON",
          f"-DFMI_HEADERS_DIR={fmi_headers_dir()}",
          f"-DPython3_EXECUTABLE={sys.executable}",
          "-DSP_SANITIZE=" + ("ON" if sanitize else "OFF")])
     run([cmake, "--build", build_dir, "--parallel", str(os.cpu_count() or 2)])
+    return build_dir / binary
 
 
 def documentation_index() -> str:
     items = "\n".join(f'<li><a href="{d}">{d}</a></li>' for d in DOCS if (ROOT / "docs" / d).exists())
+    items += '\n<li><a href="licenses/">licenses/</a>: SUNDIALS (BSD-3-Clause), built into the binaries and in sources/</li>'
     readme = html.escape((ROOT / "README.md").read_text()) if (ROOT / "README.md").exists() else ""
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{MODEL_IDENTIFIER}</title></head>\n"
             f"<body><h1>{MODEL_IDENTIFIER}</h1>\n<ul>\n{items}\n</ul>\n<pre>{readme}</pre></body></html>\n")
 
 
-def package(build_dir: Path, out: Path) -> None:
-    so = build_dir / f"{MODEL_IDENTIFIER}.so"
+def model_sources(linux_build: Path) -> fmu_sources.SourceSet:
+    """sources/ as derived from the linux64 binary's link map (tools/fmu_sources.py)."""
+    sundials_dir = target_dir("linux64")
+    return fmu_sources.collect(
+        map_file=linux_build / f"{MODEL_IDENTIFIER}.map",
+        model_commands=linux_build / "compile_commands.json",
+        sundials_commands=sundials_dir / "build" / "compile_commands.json",
+        sundials_src=source_tree(), sundials_build=sundials_dir / "build",
+        sundials_prefix=sundials_dir / "install", fmi_headers=fmi_headers_dir(),
+        generated=linux_build / "generated", model_src=ROOT / "fmu_src")
+
+
+def model_description_with_sources(c_files) -> str:
+    """modelDescription.xml with both <SourceFiles> lists set to c_files (the file in the repository
+    lists the model's own files; the shipped one the whole set the build used)."""
+    text = (ROOT / "modelDescription" / "modelDescription.xml").read_text()
+    pattern = re.compile(r"^([ \t]*)<SourceFiles>.*?</SourceFiles>", re.S | re.M)
+    if len(pattern.findall(text)) != 2:
+        sys.exit("build_fmu.py: expected one <SourceFiles> in ModelExchange and one in CoSimulation")
+
+    def repl(m):
+        ind = m.group(1)
+        files = "".join(f'{ind}  <File name="{f}"/>\n' for f in c_files)
+        return f"{ind}<SourceFiles>\n{files}{ind}</SourceFiles>"
+
+    return pattern.sub(repl, text)
+
+
+def package(binaries: dict, linux_build: Path, out: Path) -> None:
+    srcs = model_sources(linux_build)
+    sundials_src = source_tree()
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.write(ROOT / "modelDescription" / "modelDescription.xml", "modelDescription.xml")
-        z.write(so, f"binaries/linux64/{MODEL_IDENTIFIER}.so")
-        for s in SOURCES:
-            z.write(ROOT / "fmu_src" / s, f"sources/{s}")
-        z.write(build_dir / "generated" / "model_vars.h", "sources/model_vars.h")
+        z.writestr("modelDescription.xml", model_description_with_sources(srcs.c_files))
+        for platform, path in binaries.items():
+            z.write(path, f"binaries/{platform}/{path.name}")
+        for dest in sorted(srcs.files):
+            z.writestr(f"sources/{dest}", srcs.files[dest])
         z.writestr("documentation/index.html", documentation_index())
         for d in DOCS:
             if (ROOT / "docs" / d).exists():
                 z.write(ROOT / "docs" / d, f"documentation/{d}")
+        z.write(sundials_src / "LICENSE", "documentation/licenses/SUNDIALS-6.4.1-LICENSE.txt")
+        z.write(sundials_src / "NOTICE", "documentation/licenses/SUNDIALS-6.4.1-NOTICE.txt")
     tmp.replace(out)
-    print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}")
+    print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out} "
+          f"({', '.join(binaries)}; sources/: {len(srcs.c_files)} C files, {len(srcs.files)} files)")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build-dir", type=Path, default=None)
+    ap.add_argument("--platform", action="append", choices=sorted(PLATFORMS),
+                    help="platform to build (repeatable; default: " + ", ".join(default_platforms()) + ")")
+    ap.add_argument("--build-dir", type=Path, default=None, help="linux64 build directory")
     ap.add_argument("--out", type=Path, default=ROOT / "dist" / f"{MODEL_IDENTIFIER}.fmu")
     ap.add_argument("--sanitize", action="store_true", help="ASan+UBSan build of the C tests only")
     a = ap.parse_args()
-    build_dir = a.build_dir or ROOT / "build" / ("asan" if a.sanitize else "release")
-    build(build_dir.resolve(), a.sanitize)
-    if not a.sanitize:
-        package(build_dir.resolve(), a.out.resolve())
+    if a.sanitize:
+        build("linux64", (a.build_dir or ROOT / "build" / "asan").resolve(), sanitize=True)
+        return
+    platforms = a.platform or default_platforms()
+    if "linux64" not in platforms:
+        platforms = ["linux64"] + platforms   # sources/ are derived from the linux64 link
+    if "win64" in platforms and not shutil.which(MINGW_CC):
+        sys.exit(f"build_fmu.py: --platform win64 needs {MINGW_CC} (Debian: gcc-mingw-w64-x86-64)")
+    binaries = {}
+    for p in platforms:
+        bdir = (a.build_dir if p == "linux64" and a.build_dir else ROOT / PLATFORMS[p][2]).resolve()
+        binaries[p] = build(p, bdir)
+    linux_build = (a.build_dir or ROOT / PLATFORMS["linux64"][2]).resolve()
+    package(binaries, linux_build, a.out.resolve())
 
 
 if __name__ == "__main__":

@@ -97,8 +97,9 @@ target_link_options(StewartPneumatic PRIVATE -Wl,--exclude-libs,ALL
                     "-Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/StewartPneumatic.map")
 if(WIN32)
   # win64 (MinGW-w64): no MinGW runtime DLL at run time (libgcc static); only the fmi2* functions,
-  # declared __declspec(dllexport) by fmi2Functions.h, are exported.
-  target_link_options(StewartPneumatic PRIVATE -static-libgcc -static)
+  # declared __declspec(dllexport) by fmi2Functions.h, are exported; stripped (-s: the MinGW runtime
+  # archives carry DWARF sections).
+  target_link_options(StewartPneumatic PRIVATE -static-libgcc -static -s)
 endif()
 
 if(SP_BUILD_TESTS)
