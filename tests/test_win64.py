@@ -360,3 +360,23 @@ def test_dll_exports_only_fmi2_and_imports_only_system_dlls(tools, unzipped):
     assert [e for e in exports if not e.startswith("fmi2")] == []
     imports = sorted({line.split(":", 1)[1].strip() for line in out.splitlines() if "DLL Name:" in line})
     assert imports and set(imports) <= {"KERNEL32.dll", "msvcrt.dll", "ucrtbase.dll"}, imports
+
+
+def test_sources_cross_compile_with_one_plain_mingw_command(tools, unzipped, tmp_path):
+    """The <SourceFiles> of modelDescription.xml, compiled and linked by one plain
+    x86_64-w64-mingw32-gcc command (sources/ and the FMI headers on the include path, nothing
+    else), give a DLL exporting the fmi2* functions alone and importing system DLLs only."""
+    md = read_model_description(str(unzipped))
+    files = [str(unzipped / "sources" / f) for s in md.buildConfigurations[0].sourceFileSets for f in s.sourceFiles]
+    dll = tmp_path / "StewartPneumatic.dll"
+    cmd = [MINGW_CC, "-shared", "-O2", f"-I{unzipped / 'sources'}", f"-I{fmi_headers()}", *files,
+           "-o", str(dll), "-static-libgcc"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = subprocess.run(["x86_64-w64-mingw32-objdump", "-p", str(dll)], capture_output=True, text=True,
+                         check=True).stdout
+    table = out.split("[Ordinal/Name Pointer] Table", 1)[1].split("\n\n", 1)[0]
+    exports = [line.split("]", 1)[1].strip() for line in table.splitlines() if "]" in line]
+    assert "fmi2DoStep" in exports and [e for e in exports if not e.startswith("fmi2")] == []
+    imports = {line.split(":", 1)[1].strip() for line in out.splitlines() if "DLL Name:" in line}
+    assert imports <= {"KERNEL32.dll", "msvcrt.dll", "ucrtbase.dll"}, imports
