@@ -14,6 +14,8 @@ tools/build_sundials.py, then fmu_src/ is configured and built with CMake (Relea
                     builds the FMU from these alone (fmpy.build.build_platform_binary)
     documentation/  index.html, the docs/ pages, licenses/ (SUNDIALS' BSD-3-Clause licence)
 
+and copies it to stewartpneumatic/StewartPneumatic.fmu, the package data `pip install .` ships.
+
 Usage: python3 build_fmu.py [--platform linux64|win64 ...]  (default: linux64, and win64 when
                                                              x86_64-w64-mingw32-gcc is found)
                             [--build-dir build/release] [--out dist/StewartPneumatic.fmu]
@@ -141,6 +143,8 @@ def package(binaries: dict, linux_build: Path, out: Path) -> None:
         z.write(sundials_src / "LICENSE", "documentation/licenses/SUNDIALS-6.4.1-LICENSE.txt")
         z.write(sundials_src / "NOTICE", "documentation/licenses/SUNDIALS-6.4.1-NOTICE.txt")
     tmp.replace(out)
+    # package data of the Python package (pyproject.toml; not in git): pip install . ships it
+    shutil.copyfile(out, ROOT / "stewartpneumatic" / f"{MODEL_IDENTIFIER}.fmu")
     print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out} "
           f"({', '.join(binaries)}; sources/: {len(srcs.c_files)} C files, {len(srcs.files)} files)")
 

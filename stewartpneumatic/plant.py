@@ -9,6 +9,7 @@ function applies the (interpolated) input at CVODE's trial times, so an input ch
 solver is restarted there, so "held on [t_k, t_k+1)" is exact; a state event stops the
 integration at the root, runs fmi2NewDiscreteStates and restarts.
 """
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -16,7 +17,24 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-FMU_PATH = ROOT / "dist" / "StewartPneumatic.fmu"
+CHECKOUT_FMU = ROOT / "dist" / "StewartPneumatic.fmu"          # a checkout's build (build_fmu.py)
+PACKAGED_FMU = Path(__file__).resolve().parent / "StewartPneumatic.fmu"  # package data of a wheel
+
+
+def find_fmu() -> Path:
+    """The FMU to use when none is given: $STEWARTPNEUMATIC_FMU, else a checkout's
+    dist/StewartPneumatic.fmu, else the one installed with the package; if none exists, the
+    checkout path (examples build it there)."""
+    env = os.environ.get("STEWARTPNEUMATIC_FMU")
+    if env:
+        return Path(env)
+    for p in (CHECKOUT_FMU, PACKAGED_FMU):
+        if p.exists():
+            return p
+    return CHECKOUT_FMU
+
+
+FMU_PATH = find_fmu()
 INPUT_NAMES = ([f"u[{i}]" for i in range(1, 7)] + [f"F_ext[{k}]" for k in (1, 2, 3)]
                + [f"M_ext[{k}]" for k in (1, 2, 3)])
 
