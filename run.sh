@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # StewartPneumatic quick start.
-#   ./run.sh demo   set up (Python venv; system packages gcc, cmake, valgrind, mingw-w64, wine64,
-#                   dpkg-dev and a deb-src line for SUNDIALS' source package, if missing),
+#   ./run.sh demo   set up (Python venv; system packages gcc, cmake, valgrind + libc6-dbg, mingw-w64,
+#                   wine64, dpkg-dev and a deb-src line for SUNDIALS' source package, if missing),
 #                   build dist/StewartPneumatic.fmu
 #                   and run the default scenario: results/default_scenario.csv and .png
 #   ./run.sh test   set up, build, and run the whole test suite
@@ -16,6 +16,8 @@ setup_system() {
   command -v gcc >/dev/null || missing+=(gcc)
   [ -x /usr/bin/cmake ] || command -v cmake >/dev/null || missing+=(cmake)
   command -v valgrind >/dev/null || missing+=(valgrind)
+  # valgrind needs glibc's debug symbols (an unstripped ld.so) or it refuses to start
+  dpkg -s libc6-dbg >/dev/null 2>&1 || missing+=(libc6-dbg)
   command -v nm >/dev/null || missing+=(binutils)
   # dpkg-source unpacks Debian's SUNDIALS source package (tools/build_sundials.py)
   command -v dpkg-source >/dev/null || missing+=(dpkg-dev)
