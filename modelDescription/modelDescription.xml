@@ -48,7 +48,7 @@
     <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
     <Unit name="N.s/m"><BaseUnit kg="1" s="-1"/></Unit>
     <Unit name="N/m"><BaseUnit kg="1" s="-2"/></Unit>
-    <Unit name="Pa"><BaseUnit kg="1" m="-1" s="-2"/></Unit>
+    <Unit name="Pa"><BaseUnit kg="1" m="-1" s="-2"/><DisplayUnit name="bar" factor="1e-05"/></Unit>
     <Unit name="Pa/s"><BaseUnit kg="1" m="-1" s="-3"/></Unit>
     <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
     <Unit name="kg"><BaseUnit kg="1"/></Unit>
@@ -56,12 +56,12 @@
     <Unit name="kg/s"><BaseUnit kg="1" s="-1"/></Unit>
     <Unit name="kg/m3"><BaseUnit kg="1" m="-3"/></Unit>
     <Unit name="kg/(s.V)"><BaseUnit m="-2" s="2" A="1"/></Unit>
-    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="m"><BaseUnit m="1"/><DisplayUnit name="mm" factor="1000"/></Unit>
     <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
     <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
     <Unit name="m2"><BaseUnit m="2"/></Unit>
     <Unit name="m3"><BaseUnit m="3"/></Unit>
-    <Unit name="rad"><BaseUnit rad="1"/></Unit>
+    <Unit name="rad"><BaseUnit rad="1"/><DisplayUnit name="deg" factor="57.29577951308232"/></Unit>
     <Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>
     <Unit name="s"><BaseUnit s="1"/></Unit>
     <Unit name="m3/(s.Pa)"><BaseUnit kg="-1" m="4" s="1"/></Unit>
@@ -126,11 +126,11 @@
     </ScalarVariable>
     <!-- index 13 -->
     <ScalarVariable name="leg[1].p_d" valueReference="100" description="Differential chamber pressure p_p - p_n (eq. 60), leg 1" variability="continuous" initial="calculated">
-      <Real unit="Pa" nominal="100000.0"/>
+      <Real unit="Pa" displayUnit="bar" nominal="100000.0"/>
     </ScalarVariable>
     <!-- index 14 -->
     <ScalarVariable name="leg[1].x_pos" valueReference="101" description="Piston position in its stroke (0 .. d_max - d_min), leg 1" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.1"/>
+      <Real unit="m" displayUnit="mm" nominal="0.1"/>
     </ScalarVariable>
     <!-- index 15 -->
     <ScalarVariable name="leg[1].x_pos_dot" valueReference="102" description="Piston velocity, leg 1" variability="continuous" initial="calculated">
@@ -138,7 +138,7 @@
     </ScalarVariable>
     <!-- index 16 -->
     <ScalarVariable name="leg[1].d" valueReference="103" description="Leg length |A_i B_i| (eq. 13), leg 1" causality="output" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.7"/>
+      <Real unit="m" displayUnit="mm" nominal="0.7"/>
     </ScalarVariable>
     <!-- index 17 -->
     <ScalarVariable name="leg[1].d_dot" valueReference="104" description="Leg extension rate, leg 1" variability="continuous" initial="calculated">
@@ -166,11 +166,11 @@
     </ScalarVariable>
     <!-- index 23 -->
     <ScalarVariable name="leg[2].p_d" valueReference="110" description="Differential chamber pressure p_p - p_n (eq. 60), leg 2" variability="continuous" initial="calculated">
-      <Real unit="Pa" nominal="100000.0"/>
+      <Real unit="Pa" displayUnit="bar" nominal="100000.0"/>
     </ScalarVariable>
     <!-- index 24 -->
     <ScalarVariable name="leg[2].x_pos" valueReference="111" description="Piston position in its stroke (0 .. d_max - d_min), leg 2" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.1"/>
+      <Real unit="m" displayUnit="mm" nominal="0.1"/>
     </ScalarVariable>
     <!-- index 25 -->
     <ScalarVariable name="leg[2].x_pos_dot" valueReference="112" description="Piston velocity, leg 2" variability="continuous" initial="calculated">
@@ -178,7 +178,7 @@
     </ScalarVariable>
     <!-- index 26 -->
     <ScalarVariable name="leg[2].d" valueReference="113" description="Leg length |A_i B_i| (eq. 13), leg 2" causality="output" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.7"/>
+      <Real unit="m" displayUnit="mm" nominal="0.7"/>
     </ScalarVariable>
     <!-- index 27 -->
     <ScalarVariable name="leg[2].d_dot" valueReference="114" description="Leg extension rate, leg 2" variability="continuous" initial="calculated">
@@ -206,11 +206,11 @@
     </ScalarVariable>
     <!-- index 33 -->
     <ScalarVariable name="leg[3].p_d" valueReference="120" description="Differential chamber pressure p_p - p_n (eq. 60), leg 3" variability="continuous" initial="calculated">
-      <Real unit="Pa" nominal="100000.0"/>
+      <Real unit="Pa" displayUnit="bar" nominal="100000.0"/>
     </ScalarVariable>
     <!-- index 34 -->
     <ScalarVariable name="leg[3].x_pos" valueReference="121" description="Piston position in its stroke (0 .. d_max - d_min), leg 3" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.1"/>
+      <Real unit="m" displayUnit="mm" nominal="0.1"/>
     </ScalarVariable>
     <!-- index 35 -->
     <ScalarVariable name="leg[3].x_pos_dot" valueReference="122" description="Piston velocity, leg 3" variability="continuous" initial="calculated">
@@ -218,7 +218,7 @@
     </ScalarVariable>
     <!-- index 36 -->
     <ScalarVariable name="leg[3].d" valueReference="123" description="Leg length |A_i B_i| (eq. 13), leg 3" causality="output" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.7"/>
+      <Real unit="m" displayUnit="mm" nominal="0.7"/>
     </ScalarVariable>
     <!-- index 37 -->
     <ScalarVariable name="leg[3].d_dot" valueReference="124" description="Leg extension rate, leg 3" variability="continuous" initial="calculated">
@@ -246,11 +246,11 @@
     </ScalarVariable>
     <!-- index 43 -->
     <ScalarVariable name="leg[4].p_d" valueReference="130" description="Differential chamber pressure p_p - p_n (eq. 60), leg 4" variability="continuous" initial="calculated">
-      <Real unit="Pa" nominal="100000.0"/>
+      <Real unit="Pa" displayUnit="bar" nominal="100000.0"/>
     </ScalarVariable>
     <!-- index 44 -->
     <ScalarVariable name="leg[4].x_pos" valueReference="131" description="Piston position in its stroke (0 .. d_max - d_min), leg 4" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.1"/>
+      <Real unit="m" displayUnit="mm" nominal="0.1"/>
     </ScalarVariable>
     <!-- index 45 -->
     <ScalarVariable name="leg[4].x_pos_dot" valueReference="132" description="Piston velocity, leg 4" variability="continuous" initial="calculated">
@@ -258,7 +258,7 @@
     </ScalarVariable>
     <!-- index 46 -->
     <ScalarVariable name="leg[4].d" valueReference="133" description="Leg length |A_i B_i| (eq. 13), leg 4" causality="output" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.7"/>
+      <Real unit="m" displayUnit="mm" nominal="0.7"/>
     </ScalarVariable>
     <!-- index 47 -->
     <ScalarVariable name="leg[4].d_dot" valueReference="134" description="Leg extension rate, leg 4" variability="continuous" initial="calculated">
@@ -286,11 +286,11 @@
     </ScalarVariable>
     <!-- index 53 -->
     <ScalarVariable name="leg[5].p_d" valueReference="140" description="Differential chamber pressure p_p - p_n (eq. 60), leg 5" variability="continuous" initial="calculated">
-      <Real unit="Pa" nominal="100000.0"/>
+      <Real unit="Pa" displayUnit="bar" nominal="100000.0"/>
     </ScalarVariable>
     <!-- index 54 -->
     <ScalarVariable name="leg[5].x_pos" valueReference="141" description="Piston position in its stroke (0 .. d_max - d_min), leg 5" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.1"/>
+      <Real unit="m" displayUnit="mm" nominal="0.1"/>
     </ScalarVariable>
     <!-- index 55 -->
     <ScalarVariable name="leg[5].x_pos_dot" valueReference="142" description="Piston velocity, leg 5" variability="continuous" initial="calculated">
@@ -298,7 +298,7 @@
     </ScalarVariable>
     <!-- index 56 -->
     <ScalarVariable name="leg[5].d" valueReference="143" description="Leg length |A_i B_i| (eq. 13), leg 5" causality="output" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.7"/>
+      <Real unit="m" displayUnit="mm" nominal="0.7"/>
     </ScalarVariable>
     <!-- index 57 -->
     <ScalarVariable name="leg[5].d_dot" valueReference="144" description="Leg extension rate, leg 5" variability="continuous" initial="calculated">
@@ -326,11 +326,11 @@
     </ScalarVariable>
     <!-- index 63 -->
     <ScalarVariable name="leg[6].p_d" valueReference="150" description="Differential chamber pressure p_p - p_n (eq. 60), leg 6" variability="continuous" initial="calculated">
-      <Real unit="Pa" nominal="100000.0"/>
+      <Real unit="Pa" displayUnit="bar" nominal="100000.0"/>
     </ScalarVariable>
     <!-- index 64 -->
     <ScalarVariable name="leg[6].x_pos" valueReference="151" description="Piston position in its stroke (0 .. d_max - d_min), leg 6" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.1"/>
+      <Real unit="m" displayUnit="mm" nominal="0.1"/>
     </ScalarVariable>
     <!-- index 65 -->
     <ScalarVariable name="leg[6].x_pos_dot" valueReference="152" description="Piston velocity, leg 6" variability="continuous" initial="calculated">
@@ -338,7 +338,7 @@
     </ScalarVariable>
     <!-- index 66 -->
     <ScalarVariable name="leg[6].d" valueReference="153" description="Leg length |A_i B_i| (eq. 13), leg 6" causality="output" variability="continuous" initial="calculated">
-      <Real unit="m" nominal="0.7"/>
+      <Real unit="m" displayUnit="mm" nominal="0.7"/>
     </ScalarVariable>
     <!-- index 67 -->
     <ScalarVariable name="leg[6].d_dot" valueReference="154" description="Leg extension rate, leg 6" variability="continuous" initial="calculated">
@@ -366,27 +366,27 @@
     </ScalarVariable>
     <!-- index 73 -->
     <ScalarVariable name="pose.x" valueReference="200" description="Platform reference point position x, base frame" causality="output" variability="continuous" initial="calculated">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- index 74 -->
     <ScalarVariable name="pose.y" valueReference="201" description="Platform reference point position y, base frame" causality="output" variability="continuous" initial="calculated">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- index 75 -->
     <ScalarVariable name="pose.z" valueReference="202" description="Platform reference point position z, base frame" causality="output" variability="continuous" initial="calculated">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="mm"/>
     </ScalarVariable>
     <!-- index 76 -->
     <ScalarVariable name="pose.alpha" valueReference="203" description="Yaw angle alpha (R = Rz(alpha) Ry(beta) Rx(gamma), eq. 15)" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 77 -->
     <ScalarVariable name="pose.beta" valueReference="204" description="Pitch angle beta" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 78 -->
     <ScalarVariable name="pose.gamma" valueReference="205" description="Roll angle gamma" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 79 -->
     <ScalarVariable name="vel[1]" valueReference="206" description="Velocity of the platform reference point, base frame, component 1" causality="output" variability="continuous" initial="calculated">
@@ -418,19 +418,19 @@
     </ScalarVariable>
     <!-- index 86 -->
     <ScalarVariable name="leg[1].p_p" valueReference="221" description="Pressure in chamber p, leg 1" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 87 -->
     <ScalarVariable name="leg[1].p_n" valueReference="222" description="Pressure in chamber n, leg 1" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 88 -->
     <ScalarVariable name="leg[1].theta_A" valueReference="223" description="Base joint angle between the leg and the base normal (eq. 5), leg 1" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 89 -->
     <ScalarVariable name="leg[1].theta_B" valueReference="224" description="Platform joint angle between the leg and the platform normal (eq. 9), leg 1" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 90 -->
     <ScalarVariable name="leg[2].F" valueReference="230" description="Rod force (positive pushes the platform away from the base), leg 2" causality="output" variability="continuous" initial="calculated">
@@ -438,19 +438,19 @@
     </ScalarVariable>
     <!-- index 91 -->
     <ScalarVariable name="leg[2].p_p" valueReference="231" description="Pressure in chamber p, leg 2" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 92 -->
     <ScalarVariable name="leg[2].p_n" valueReference="232" description="Pressure in chamber n, leg 2" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 93 -->
     <ScalarVariable name="leg[2].theta_A" valueReference="233" description="Base joint angle between the leg and the base normal (eq. 5), leg 2" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 94 -->
     <ScalarVariable name="leg[2].theta_B" valueReference="234" description="Platform joint angle between the leg and the platform normal (eq. 9), leg 2" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 95 -->
     <ScalarVariable name="leg[3].F" valueReference="240" description="Rod force (positive pushes the platform away from the base), leg 3" causality="output" variability="continuous" initial="calculated">
@@ -458,19 +458,19 @@
     </ScalarVariable>
     <!-- index 96 -->
     <ScalarVariable name="leg[3].p_p" valueReference="241" description="Pressure in chamber p, leg 3" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 97 -->
     <ScalarVariable name="leg[3].p_n" valueReference="242" description="Pressure in chamber n, leg 3" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 98 -->
     <ScalarVariable name="leg[3].theta_A" valueReference="243" description="Base joint angle between the leg and the base normal (eq. 5), leg 3" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 99 -->
     <ScalarVariable name="leg[3].theta_B" valueReference="244" description="Platform joint angle between the leg and the platform normal (eq. 9), leg 3" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 100 -->
     <ScalarVariable name="leg[4].F" valueReference="250" description="Rod force (positive pushes the platform away from the base), leg 4" causality="output" variability="continuous" initial="calculated">
@@ -478,19 +478,19 @@
     </ScalarVariable>
     <!-- index 101 -->
     <ScalarVariable name="leg[4].p_p" valueReference="251" description="Pressure in chamber p, leg 4" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 102 -->
     <ScalarVariable name="leg[4].p_n" valueReference="252" description="Pressure in chamber n, leg 4" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 103 -->
     <ScalarVariable name="leg[4].theta_A" valueReference="253" description="Base joint angle between the leg and the base normal (eq. 5), leg 4" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 104 -->
     <ScalarVariable name="leg[4].theta_B" valueReference="254" description="Platform joint angle between the leg and the platform normal (eq. 9), leg 4" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 105 -->
     <ScalarVariable name="leg[5].F" valueReference="260" description="Rod force (positive pushes the platform away from the base), leg 5" causality="output" variability="continuous" initial="calculated">
@@ -498,19 +498,19 @@
     </ScalarVariable>
     <!-- index 106 -->
     <ScalarVariable name="leg[5].p_p" valueReference="261" description="Pressure in chamber p, leg 5" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 107 -->
     <ScalarVariable name="leg[5].p_n" valueReference="262" description="Pressure in chamber n, leg 5" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 108 -->
     <ScalarVariable name="leg[5].theta_A" valueReference="263" description="Base joint angle between the leg and the base normal (eq. 5), leg 5" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 109 -->
     <ScalarVariable name="leg[5].theta_B" valueReference="264" description="Platform joint angle between the leg and the platform normal (eq. 9), leg 5" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 110 -->
     <ScalarVariable name="leg[6].F" valueReference="270" description="Rod force (positive pushes the platform away from the base), leg 6" causality="output" variability="continuous" initial="calculated">
@@ -518,35 +518,35 @@
     </ScalarVariable>
     <!-- index 111 -->
     <ScalarVariable name="leg[6].p_p" valueReference="271" description="Pressure in chamber p, leg 6" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 112 -->
     <ScalarVariable name="leg[6].p_n" valueReference="272" description="Pressure in chamber n, leg 6" causality="output" variability="continuous" initial="calculated">
-      <Real unit="Pa"/>
+      <Real unit="Pa" displayUnit="bar"/>
     </ScalarVariable>
     <!-- index 113 -->
     <ScalarVariable name="leg[6].theta_A" valueReference="273" description="Base joint angle between the leg and the base normal (eq. 5), leg 6" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 114 -->
     <ScalarVariable name="leg[6].theta_B" valueReference="274" description="Platform joint angle between the leg and the platform normal (eq. 9), leg 6" causality="output" variability="continuous" initial="calculated">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- index 115 -->
     <ScalarVariable name="r_A" valueReference="300" description="Radius of the base joint circle (eq. 2)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.5"/>
+      <Real unit="m" displayUnit="mm" start="0.5"/>
     </ScalarVariable>
     <!-- index 116 -->
     <ScalarVariable name="r_B" valueReference="301" description="Radius of the platform joint circle (eq. 6)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.3"/>
+      <Real unit="m" displayUnit="mm" start="0.3"/>
     </ScalarVariable>
     <!-- index 117 -->
     <ScalarVariable name="theta_A" valueReference="302" description="Angular separation of a base joint pair (eqs. 3-4)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" start="0.3490658503988659"/>
+      <Real unit="rad" displayUnit="deg" start="0.3490658503988659"/>
     </ScalarVariable>
     <!-- index 118 -->
     <ScalarVariable name="theta_B" valueReference="303" description="Angular separation of a platform joint pair (eqs. 7-8)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" start="1.7453292519943295"/>
+      <Real unit="rad" displayUnit="deg" start="1.7453292519943295"/>
     </ScalarVariable>
     <!-- index 119 -->
     <ScalarVariable name="m" valueReference="304" description="Platform mass" causality="parameter" variability="fixed" initial="exact">
@@ -566,15 +566,15 @@
     </ScalarVariable>
     <!-- index 123 -->
     <ScalarVariable name="c_B[1]" valueReference="308" description="c.g. offset from the platform reference point, platform frame, x" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.0"/>
+      <Real unit="m" displayUnit="mm" start="0.0"/>
     </ScalarVariable>
     <!-- index 124 -->
     <ScalarVariable name="c_B[2]" valueReference="309" description="c.g. offset from the platform reference point, platform frame, y" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.0"/>
+      <Real unit="m" displayUnit="mm" start="0.0"/>
     </ScalarVariable>
     <!-- index 125 -->
     <ScalarVariable name="c_B[3]" valueReference="310" description="c.g. offset from the platform reference point, platform frame, z" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.0"/>
+      <Real unit="m" displayUnit="mm" start="0.0"/>
     </ScalarVariable>
     <!-- index 126 -->
     <ScalarVariable name="g" valueReference="311" description="Gravitational acceleration (eq. 41; the paper's 8.9 is a typo)" causality="parameter" variability="fixed" initial="exact">
@@ -590,11 +590,11 @@
     </ScalarVariable>
     <!-- index 129 -->
     <ScalarVariable name="d_min" valueReference="314" description="Leg length at x_pos = 0 (eq. 13)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.55"/>
+      <Real unit="m" displayUnit="mm" start="0.55"/>
     </ScalarVariable>
     <!-- index 130 -->
     <ScalarVariable name="d_max" valueReference="315" description="Leg length at full stroke (eq. 13)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.85"/>
+      <Real unit="m" displayUnit="mm" start="0.85"/>
     </ScalarVariable>
     <!-- index 131 -->
     <ScalarVariable name="V_0p" valueReference="316" description="Dead volume of chamber p" causality="parameter" variability="fixed" initial="exact">
@@ -606,7 +606,7 @@
     </ScalarVariable>
     <!-- index 133 -->
     <ScalarVariable name="p_m" valueReference="318" description="Mean chamber pressure: p_p = p_m + p_d/2, p_n = p_m - p_d/2" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Pa" start="400000.0"/>
+      <Real unit="Pa" displayUnit="bar" start="400000.0"/>
     </ScalarVariable>
     <!-- index 134 -->
     <ScalarVariable name="gamma1" valueReference="319" description="Ratio of specific heats of air (eqs. 53-54)" causality="parameter" variability="fixed" initial="exact">
@@ -666,35 +666,35 @@
     </ScalarVariable>
     <!-- index 148 -->
     <ScalarVariable name="theta_A_max" valueReference="333" description="Maximum base joint angle (eq. 5); beyond it a warning is logged" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" start="0.8726646259971648"/>
+      <Real unit="rad" displayUnit="deg" start="0.8726646259971648"/>
     </ScalarVariable>
     <!-- index 149 -->
     <ScalarVariable name="theta_B_max" valueReference="334" description="Maximum platform joint angle (eq. 9); beyond it a warning is logged" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" start="0.8726646259971648"/>
+      <Real unit="rad" displayUnit="deg" start="0.8726646259971648"/>
     </ScalarVariable>
     <!-- index 150 -->
     <ScalarVariable name="pose0.x" valueReference="335" description="Initial platform position x (base frame)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.0"/>
+      <Real unit="m" displayUnit="mm" start="0.0"/>
     </ScalarVariable>
     <!-- index 151 -->
     <ScalarVariable name="pose0.y" valueReference="336" description="Initial platform position y (base frame)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.0"/>
+      <Real unit="m" displayUnit="mm" start="0.0"/>
     </ScalarVariable>
     <!-- index 152 -->
     <ScalarVariable name="pose0.z" valueReference="337" description="Initial platform position z (base frame)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" start="0.6"/>
+      <Real unit="m" displayUnit="mm" start="0.6"/>
     </ScalarVariable>
     <!-- index 153 -->
     <ScalarVariable name="pose0.alpha" valueReference="338" description="Initial yaw angle alpha (R = Rz(alpha) Ry(beta) Rx(gamma), eq. 15)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" start="0.0"/>
+      <Real unit="rad" displayUnit="deg" start="0.0"/>
     </ScalarVariable>
     <!-- index 154 -->
     <ScalarVariable name="pose0.beta" valueReference="339" description="Initial pitch angle beta" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" start="0.0"/>
+      <Real unit="rad" displayUnit="deg" start="0.0"/>
     </ScalarVariable>
     <!-- index 155 -->
     <ScalarVariable name="pose0.gamma" valueReference="340" description="Initial roll angle gamma" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad" start="0.0"/>
+      <Real unit="rad" displayUnit="deg" start="0.0"/>
     </ScalarVariable>
     <!-- index 156 -->
     <ScalarVariable name="frictionModel" valueReference="341" description="Friction model: 1 = smooth (tanh-regularised, Stribeck peak), 2 = exact stick-slip with state events (eqs. 49-52)" causality="parameter" variability="fixed" initial="exact">
@@ -766,11 +766,11 @@
     </ScalarVariable>
     <!-- index 173 -->
     <ScalarVariable name="p_s" valueReference="360" description="Supply pressure, absolute (valveModel = 2)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Pa" start="700000.0"/>
+      <Real unit="Pa" displayUnit="bar" start="700000.0"/>
     </ScalarVariable>
     <!-- index 174 -->
     <ScalarVariable name="p_atm" valueReference="361" description="Ambient (exhaust) pressure, absolute" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Pa" start="100000.0"/>
+      <Real unit="Pa" displayUnit="bar" start="100000.0"/>
     </ScalarVariable>
     <!-- index 175 -->
     <ScalarVariable name="C_v" valueReference="362" description="Sonic conductance of each valve path at full opening, ISO 6358 (default: the small-signal gain of k_v at the home pose, docs/model.md 8.3)" causality="parameter" variability="fixed" initial="exact">
