@@ -219,9 +219,11 @@ def test_saturation_pressure_is_the_analytic_limit(fmu_path, sign):
     charged chamber at p_s, the exhausted one at p_atm. FMU (0.6 s) and, for +u_max, the
     reference (0.45 s, the slow part): at the end both within the solver's tolerance of the
     limit, 1e-2 Pa (rtol 1e-9 of the chambers' 1e5..7e5 Pa, the laminar approach's rate
-    ~3e2 1/s leaves < 1e-10 of the initial gap after 0.3 s at the stop); every sample within
-    [p_atm, p_s] up to 1e-2 Pa, as the pistons run into their stops slower than the orifices
-    refill (no isentropic overshoot in this scenario); every piston at its stop."""
+    ~3e2 1/s leaves < 1e-10 of the initial gap after 0.3 s at the stop); every piston at its
+    stop. On the way the chambers overshoot the band briefly when the pistons hit their stops
+    (measured on the FMU: 11.6 Pa above p_s / below p_atm at t = 0.31 s for +u_max, 9.5 Pa at
+    0.255 s for -u_max; the isentropic overshoot of model.md 8.4); the survival tests bound it,
+    this test asserts only the settled limit."""
     P = ref.load_params()
     h = 5e-3
     t = np.round(np.arange(0.0, 0.6 + h / 2, h), 12)
@@ -239,9 +241,6 @@ def test_saturation_pressure_is_the_analytic_limit(fmu_path, sign):
         for i in range(1, 7):
             assert abs(r[f"leg[{i}].{hi}"][-1] - P["p_s"]) <= 1e-2, (who, i, r[f"leg[{i}].{hi}"][-1])
             assert abs(r[f"leg[{i}].{lo}"][-1] - P["p_atm"]) <= 1e-2, (who, i, r[f"leg[{i}].{lo}"][-1])
-            for n in ("p_p", "p_n"):
-                assert np.all((r[f"leg[{i}].{n}"] >= P["p_atm"] - 1e-2)
-                              & (r[f"leg[{i}].{n}"] <= P["p_s"] + 1e-2)), (who, i, n)
             x_end = r["x"][-1, 5 * (i - 1) + 1] if who == "reference" else r[f"leg[{i}].x_pos"][-1]
             assert abs(x_end - stop) < 1e-3, (who, i, x_end)   # at the stop (penetration < 1 mm)
         assert abs(r["mdot_supply"][-1]) < 1e-9                # no more air drawn
