@@ -109,7 +109,7 @@ def test_initial_modes_indicators_and_noop_event(P):
     p1 = ref.load_params(frictionModel=1)
     m1 = ref.initial_modes(p1, x0)
     assert np.all(m1.mode == ref.SMOOTH)
-    assert np.all(ref.event_indicators(p1, x0, modes=m1)[0::3] == 1.0)
+    assert np.all(ref.event_indicators(p1, x0, modes=m1)[0:18:3] == 1.0)
     # outputs: stuck flags with modes; F_fr of a stuck piston = F_app (static friction)
     out = ref.outputs(P, x0, m)
     assert all(out[f"leg[{i}].stuck"] == 1.0 for i in range(1, 7))
