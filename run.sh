@@ -14,7 +14,7 @@ setup_system() {
   [ -x /usr/bin/cmake ] || command -v cmake >/dev/null || missing+=(cmake)
   command -v valgrind >/dev/null || missing+=(valgrind)
   command -v nm >/dev/null || missing+=(binutils)
-  [ -f /usr/include/cvode/cvode.h ] && [ -f /usr/lib/x86_64-linux-gnu/libsundials_cvode.a ] || missing+=(libsundials-dev)
+  [ -f /usr/include/cvode/cvode.h ] && [ -f /usr/include/arkode/arkode_erkstep.h ] && [ -f /usr/lib/x86_64-linux-gnu/libsundials_arkode.a ] || missing+=(libsundials-dev)
   if [ ${#missing[@]} -gt 0 ]; then
     if [ "$(id -u)" = 0 ]; then
       apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"

@@ -44,10 +44,10 @@ if(SP_SANITIZE)
   set(SP_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 endif()
 
-# SUNDIALS (Debian's libsundials-dev): CVODE for Co-Simulation, linked statically into the FMU.
+# SUNDIALS (Debian's libsundials-dev): ARKODE and CVODE for Co-Simulation, linked statically into the FMU.
 find_path(SUNDIALS_INCLUDE_DIR cvode/cvode.h REQUIRED)
 set(SUNDIALS_LIBS)
-foreach(lib sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
+foreach(lib sundials_arkode sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
   find_library(SUNDIALS_${lib} NAMES lib${lib}.a REQUIRED)
   list(APPEND SUNDIALS_LIBS ${SUNDIALS_${lib}})
 endforeach()

@@ -54,7 +54,9 @@ typedef struct {
     SP_Msg ev_msg;
 
     int joint_excursion[SP_NLEGS], stop_excursion[SP_NLEGS];
-    SP_SolverParams solver; /* Co-Simulation: CVODE settings (tunable) */
+    SP_SolverParams solver; /* Co-Simulation: solver settings (tunable) */
+    int cs_method;          /* Co-Simulation: cs.method (SP_CSMethod, tunable) */
+    SP_Carry carry;         /* Co-Simulation: what a step hands to the next (integrator.h) */
 } State;
 
 typedef struct {
@@ -142,7 +144,9 @@ static void set_start_values(Instance *S) {
         if (v->kind == SP_VK_IPARAM) *(int *)((char *)&S->st.IP + v->pos) = (int)v->start;
         if (v->kind == SP_VK_SPARAM) *(double *)((char *)&S->st.solver + v->pos) = v->start;
         if (v->kind == SP_VK_INPUT) *(double *)((char *)&S->st.in + v->pos) = v->start;
+        if (v->kind == SP_VK_CSMETHOD) S->st.cs_method = (int)v->start;
     }
+    sp_carry_init(&S->st.carry);
     memset(S->st.x, 0, sizeof S->st.x);
     memset(&S->st.M, 0, sizeof S->st.M);
     S->st.fk.valid = 0;
@@ -255,7 +259,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (fmuType == fmi2CoSimulation) {
         SP_Msg msg;
         if (sp_integrator_new(&S->integ, &msg) != SP_OK) {
-            if (logger) logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: could not set up CVODE");
+            if (logger) logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: could not set up the integrator");
             free(nm);
             free(S);
             return NULL;
@@ -442,7 +446,12 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     BEGIN("fmi2GetInteger", MODE_AFTER_INST)
     if (nvr > 0 && (!vr || !value)) return fail(S, fmi2Error, "fmi2GetInteger", "NULL argument");
     for (size_t k = 0; k < nvr; k++) {
-        const SP_Var *v = find_kind(S, "fmi2GetInteger", vr[k], SP_VK_IPARAM, "Integer");
+        const SP_Var *v = find_var(vr[k]);
+        if (v && v->kind == SP_VK_CSMETHOD) {
+            value[k] = S->st.cs_method;
+            continue;
+        }
+        v = find_kind(S, "fmi2GetInteger", vr[k], SP_VK_IPARAM, "Integer");
         if (!v) return fmi2Error;
         value[k] = *(const int *)((const char *)&S->st.IP + v->pos);
     }
@@ -452,15 +461,29 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     BEGIN("fmi2SetInteger", MODE_SETTABLE)
     if (nvr > 0 && (!vr || !value)) return fail(S, fmi2Error, "fmi2SetInteger", "NULL argument");
+    int n_fixed = 0;
     for (size_t k = 0; k < nvr; k++) {
-        const SP_Var *v = find_kind(S, "fmi2SetInteger", vr[k], SP_VK_IPARAM, "Integer parameter");
+        const SP_Var *v = find_var(vr[k]);
+        if (v && v->kind == SP_VK_CSMETHOD) { /* tunable: also between communication steps */
+            if (!(value[k] >= SP_CS_METHOD_MIN && value[k] <= SP_CS_METHOD_MAX))
+                return fail(S, fmi2Error, "fmi2SetInteger",
+                            "invalid parameter cs.method: %d is not 1 (auto), 2 (explicit), 3 (implicit) or 4 (bdf); not applied",
+                            value[k]);
+            continue;
+        }
+        n_fixed++;
+        v = find_kind(S, "fmi2SetInteger", vr[k], SP_VK_IPARAM, "Integer parameter");
         if (!v) return fmi2Error;
         if (!(S->st.mode & (MODE_INSTANTIATED | MODE_INIT)))
             return fail(S, fmi2Error, "fmi2SetInteger",
                         "%s is a fixed parameter: it can only be set before initialization ends", v->name);
     }
-    for (size_t k = 0; k < nvr; k++) *(int *)((char *)&S->st.IP + find_var(vr[k])->pos) = value[k];
-    if (nvr > 0) {
+    for (size_t k = 0; k < nvr; k++) {
+        const SP_Var *v = find_var(vr[k]);
+        if (v->kind == SP_VK_CSMETHOD) S->st.cs_method = value[k];
+        else *(int *)((char *)&S->st.IP + v->pos) = value[k];
+    }
+    if (n_fixed > 0) {
         S->st.ev_valid = 0;
         S->st.init_valid = 0;
     }
@@ -513,7 +536,8 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
  *   | i32 fmuType | fields (below) | u32 FNV-1a checksum of everything before it          */
 
 #define FMUSTATE_MAGIC 0x53504653u /* "SPFS" */
-#define FMUSTATE_VERSION 1u
+/* version 2: + cs.method and the integrator's carry (issue 9); version 1 buffers are refused */
+#define FMUSTATE_VERSION 2u
 
 typedef struct {
     unsigned magic;
@@ -627,6 +651,22 @@ static void fields(Bytes *b, State *st, int dir) {
     I32(st->init_valid);
     double *ps = (double *)&st->solver;
     for (size_t k = 0; k < N_SOLVER_DOUBLES; k++) F64(ps[k]);
+    /* since version 2: the Co-Simulation method and what a step hands to the next */
+    I32(st->cs_method);
+    F64(st->carry.h_next);
+    I32(st->carry.active);
+    I32(st->carry.hold);
+    I32(st->carry.jac_valid);
+    int jac_age = (int)st->carry.jac_age;
+    I32(jac_age);
+    st->carry.jac_age = jac_age;
+    for (int i = 0; i < SP_NLEGS; i++) {
+        I32(st->carry.jac_modes.slip[i]);
+        I32(st->carry.jac_modes.lower[i]);
+        I32(st->carry.jac_modes.upper[i]);
+    }
+    if (st->carry.jac_valid == 1) /* the cached Jacobian, only if there is one */
+        for (int k = 0; k < SP_NSTATES * SP_NSTATES; k++) F64(st->carry.J[k]);
 #undef F64
 #undef I32
 }
@@ -708,6 +748,13 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (!mode_ok || !isfinite(st.time)) return fail(S, fmi2Error, fn, "serialized state has an invalid mode or time");
     if (st.init_valid && (sp_check_params(&st.P, &msg) != SP_OK || sp_check_int_params(&st.IP, &msg) != SP_OK))
         return fail(S, fmi2Error, fn, "serialized state has invalid parameters: %s", msg.text);
+    if (!(st.cs_method >= SP_CS_METHOD_MIN && st.cs_method <= SP_CS_METHOD_MAX) ||
+        !(st.carry.active == 0 || st.carry.active == SP_CS_EXPLICIT || st.carry.active == SP_CS_IMPLICIT) ||
+        !(st.carry.jac_valid == 0 || st.carry.jac_valid == 1) || !(st.carry.h_next >= 0 && isfinite(st.carry.h_next)) ||
+        st.carry.hold < 0 || st.carry.jac_age < 0)
+        return fail(S, fmi2Error, fn, "serialized state has an invalid Co-Simulation method or integrator carry");
+    for (int k = 0; st.carry.jac_valid && k < SP_NSTATES * SP_NSTATES; k++)
+        if (!isfinite(st.carry.J[k])) return fail(S, fmi2Error, fn, "serialized state has a non-finite cached Jacobian");
     sp_geometry(&st.P, &st.G);
     st.ev_valid = 0;
     Snapshot *snap = *FMUstate ? as_snapshot(*FMUstate) : (Snapshot *)calloc(1, sizeof(Snapshot));
@@ -933,12 +980,16 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     SP_ModelRef m = {&S->st.P, &S->st.IP, &S->st.G, &S->st.in, &S->st.M, &S->st.fk, SP_STATE_NOMINALS,
                      log_change, S};
     SP_Msg msg;
-    int n_events = 0;
-    if (sp_integrate(S->integ, &m, &S->st.solver, S->st.x, S->st.time, t + h, &n_events, &msg) != SP_OK)
+    int n_events = 0, at_rest = 0;
+    SP_MethodParams mp = {S->st.cs_method, 0};
+    const SP_Eval *ev0 = (S->st.ev_valid && S->st.ev_status == SP_OK) ? &S->st.ev : NULL;
+    if (sp_integrate(S->integ, &m, &S->st.solver, &mp, &S->st.carry, ev0, S->st.x, S->st.time, t + h,
+                     &n_events, &at_rest, &msg) != SP_OK)
         return fail(S, fmi2Discard, fn, "step from t = %.9g s by %g s not done, the FMU stays at t = %.9g s: %s",
                     S->st.time, h, S->st.time, msg.text);
     S->st.time = t + h;
-    S->st.ev_valid = 0;
+    /* at rest nothing changed: a valid evaluation stays valid (same x, modes, inputs) */
+    if (!at_rest) S->st.ev_valid = 0;
     fmi2Status st = ensure_eval(S, fn);
     if (st != fmi2OK) return st;
     check_excursions(S);
@@ -1006,4 +1057,14 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     (void)s;
     (void)value;
     return fmi2Discard;
+}
+
+/* Work counters of a Co-Simulation instance's integrator, for the benchmarks (bench/): not an
+ * FMI function and not exported from the FMU (hidden visibility); 0 on success. */
+int sp_glue_cs_stats(fmi2Component c, SP_IntStats *s);
+int sp_glue_cs_stats(fmi2Component c, SP_IntStats *s) {
+    Instance *S = (Instance *)c;
+    if (!S || !S->integ || !s) return 1;
+    sp_integrator_stats(S->integ, s);
+    return 0;
 }

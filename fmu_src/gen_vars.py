@@ -31,6 +31,10 @@ def c_double(x):
 
 def classify(name, causality, vtype):
     """Return (kind, C expression for the position) of a variable name."""
+    if vtype == "Enumeration":
+        if name != "cs.method" or causality != "parameter":
+            fail(f"Enumeration variable {name}: only the cs.method parameter is supported")
+        return "SP_VK_CSMETHOD", "0"
     if vtype == "Integer":
         if causality != "parameter" or not re.fullmatch(r"\w+", name):
             fail(f"Integer variable {name}: only plain Integer parameters are supported")
@@ -97,7 +101,7 @@ def main(xml_path, out_path):
         counts[kind] = counts.get(kind, 0) + 1
         start = real.get("start")
         nominal = real.get("nominal", "1.0")
-        if kind in ("SP_VK_PARAM", "SP_VK_IPARAM", "SP_VK_SPARAM", "SP_VK_INPUT") and start is None:
+        if kind in ("SP_VK_PARAM", "SP_VK_IPARAM", "SP_VK_SPARAM", "SP_VK_CSMETHOD", "SP_VK_INPUT") and start is None:
             fail(f"{name} needs a start value")
         if kind == "SP_VK_STATE":
             state_index_of_var[index] = pos
@@ -137,7 +141,8 @@ def main(xml_path, out_path):
       "    SP_VK_STATE,  /* continuous state: pos = state index */\n"
       "    SP_VK_DERIV,  /* state derivative: pos = state index */\n"
       "    SP_VK_OUTPUT, /* Real output: pos = offset in SP_Outputs */\n"
-      "    SP_VK_STUCK   /* Boolean output leg[i].stuck: pos = leg index */\n} SP_VarKind;\n")
+      "    SP_VK_STUCK,  /* Boolean output leg[i].stuck: pos = leg index */\n"
+      "    SP_VK_CSMETHOD /* Enumeration parameter cs.method (Co-Simulation integrator), SP_CSMethod */\n} SP_VarKind;\n")
     w("typedef struct {\n    unsigned vr;\n    SP_VarKind kind;\n    size_t pos;\n    const char *name;\n"
       "    double start;\n    double nominal; /* of a Real variable (1 if not given) */\n} SP_Var;\n")
     w("/* Sorted by value reference. */")
@@ -155,6 +160,13 @@ def main(xml_path, out_path):
     w(f"typedef char sp_check_SP_SolverParams[(sizeof(SP_SolverParams) == {counts.get('SP_VK_SPARAM', 0)} * sizeof(double)) ? 1 : -1];")
     w("/* every field of SP_IntParams is an Integer parameter */")
     w(f"typedef char sp_check_SP_IntParams[(sizeof(SP_IntParams) == {counts.get('SP_VK_IPARAM', 0)} * sizeof(int)) ? 1 : -1];")
+    # the items of the cs.method enumeration are the values of SP_CSMethod (integrator.h)
+    items = root.findall("TypeDefinitions/SimpleType[@name='CSMethod']/Enumeration/Item")
+    if sorted(i.get("name") for i in items) != ["auto", "bdf", "explicit", "implicit"]:
+        fail("TypeDefinitions: CSMethod must have the items auto, explicit, implicit, bdf")
+    for i in items:
+        w(f"typedef char sp_check_csmethod_{i.get('name')}[(SP_CS_{i.get('name').upper()} == {int(i.get('value'))}) ? 1 : -1];")
+    w(f"typedef char sp_check_csmethod[({counts.get('SP_VK_CSMETHOD', 0)} == 1) ? 1 : -1];")
     w(f"typedef char sp_check_stuck[({counts.get('SP_VK_STUCK', 0)} == SP_NLEGS) ? 1 : -1];")
     w(f"typedef char sp_check_events[({root.get('numberOfEventIndicators', '0')} == SP_NEVENTS) ? 1 : -1];")
     w(f"typedef char sp_check_states[({counts.get('SP_VK_STATE', 0)} == SP_NSTATES) ? 1 : -1];")

@@ -1,11 +1,15 @@
-/* Embedded CVODE integrator for Co-Simulation (see integrator.h). */
+/* Embedded integrators for Co-Simulation (see integrator.h): SUNDIALS ARKODE (ERKStep,
+ * ARKStep) and CVODE behind one sp_integrate. */
 #include "integrator.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include <arkode/arkode_arkstep.h>
+#include <arkode/arkode_erkstep.h>
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -14,44 +18,133 @@
 
 #define SP_MAX_EVENTS_PER_STEP 10000 /* beyond this a communication step is a Zeno cascade */
 
+/* The explicit pair and the implicit table (ARKODE's built-in Butcher tables). */
+#define SP_ERK_TABLE ARKODE_BOGACKI_SHAMPINE_4_2_3
+#define SP_DIRK_TABLE ARKODE_ARK324L2SA_DIRK_4_2_3
+
+/* The cached Jacobian is recomputed after this many implicit internal steps, whatever happens
+ * (ARKODE asks for a new one by itself when Newton converges badly). */
+#define SP_JAC_MAX_AGE 200
+
+/* At-rest shortcut: a step is skipped (x unchanged) when no state would change by more than
+ * SP_REST_FRAC of its error weight rtol |x_k| + atol_k over the step, to first order:
+ * |dx_k| (t1 - t0) <= SP_REST_FRAC (rtol |x_k| + atol_k) for every k. With 1e-6 the skipped
+ * change is a millionth of what the solver itself may get wrong in one step. */
+#define SP_REST_FRAC 1e-6
+
+/* auto: an explicit communication step that needs more right-hand-side evaluations than
+ * SP_AUTO_MAX_RHS is taken as stiffness-bound (the explicit method's step is held by
+ * stability, not accuracy: a 1 ms step at the default parameters needs 4..30); the next
+ * SP_AUTO_HOLD communication steps are implicit, then explicit is tried again. */
+#define SP_AUTO_MAX_RHS 60
+#define SP_AUTO_HOLD 50
+
 struct SP_Integrator {
     SUNContext ctx;
-    void *cvode;
+    void *cvode, *erk, *ark; /* created on first use */
     N_Vector y, abstol;
-    SUNMatrix A;
-    SUNLinearSolver LS;
+    SUNMatrix A_cv, A_ark;
+    SUNLinearSolver LS_cv, LS_ark;
     const SP_ModelRef *m; /* the model of the current sp_integrate call */
+    SP_Carry *carry;      /* and its carry */
+    int jac_calls;        /* Jacobian requests in the current call */
+    int J_saved;          /* J_backup holds the carry's J of t0 */
+    double J_backup[SP_NSTATES * SP_NSTATES];
     SP_Eval ev;
     SP_Status rhs_status;
     SP_Msg rhs_msg;
-    char cvode_msg[256];
+    char sun_msg[256];
+    SP_IntStats stats;
 };
 
 static int rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
     (void)t;
     SP_Integrator *I = (SP_Integrator *)ud;
     const SP_ModelRef *m = I->m;
+    I->stats.rhs++;
     I->rhs_status = sp_eval(m->P, m->IP, m->G, m->M, m->in, NV_DATA_S(y), m->fk, &I->ev, &I->rhs_msg);
-    if (I->rhs_status != SP_OK) return 1; /* recoverable: CVODE retries with a smaller step */
+    if (I->rhs_status != SP_OK) return 1; /* recoverable: the method retries with a smaller step */
     memcpy(NV_DATA_S(ydot), I->ev.dx, sizeof I->ev.dx);
     return 0;
 }
 
+/* Event indicators straight from the state (no forward kinematics, docs/model.md 7.3). */
 static int roots(realtype t, N_Vector y, realtype *g, void *ud) {
     (void)t;
     SP_Integrator *I = (SP_Integrator *)ud;
     const SP_ModelRef *m = I->m;
-    I->rhs_status = sp_eval(m->P, m->IP, m->G, m->M, m->in, NV_DATA_S(y), m->fk, &I->ev, &I->rhs_msg);
-    if (I->rhs_status != SP_OK) return -1;
-    memcpy(g, I->ev.z, sizeof I->ev.z);
+    I->stats.roots++;
+    sp_indicators(m->P, m->IP, m->M, NV_DATA_S(y), g);
+    for (int k = 0; k < SP_NEVENTS; k++)
+        if (!isfinite(g[k])) {
+            snprintf(I->rhs_msg.text, sizeof I->rhs_msg.text, "event indicator %d is not finite", k + 1);
+            I->rhs_status = SP_DOMAIN;
+            return -1;
+        }
     return 0;
 }
 
-/* CVODE's messages go to the instance (and from there to the FMI logger), never to stderr. */
+static int same_modes(const SP_Modes *a, const SP_Modes *b) {
+    for (int i = 0; i < SP_NLEGS; i++)
+        if (a->slip[i] != b->slip[i] || a->lower[i] != b->lower[i] || a->upper[i] != b->upper[i]) return 0;
+    return 1;
+}
+
+/* Jacobian for ARKStep's Newton iteration: the carried one at the first request of a
+ * communication step (if it was computed in the same modes and is not too old), otherwise
+ * forward differences of the right-hand side, column by column, with the increment
+ * sqrt(eps) max(|y_j|, nominal_j), forward kinematics polished to rounding (SP_FKCache.tight)
+ * so the quotients are not dominated by the FK tolerance. The new one is carried on. */
+static int jac(realtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud, N_Vector t1, N_Vector t2,
+               N_Vector t3) {
+    (void)t;
+    (void)t1;
+    (void)t2;
+    (void)t3;
+    SP_Integrator *I = (SP_Integrator *)ud;
+    const SP_ModelRef *m = I->m;
+    SP_Carry *c = I->carry;
+    double *J = SM_DATA_D(Jm);
+    if (++I->jac_calls == 1 && c->jac_valid && c->jac_age < SP_JAC_MAX_AGE && same_modes(&c->jac_modes, m->M)) {
+        memcpy(J, c->J, sizeof c->J);
+        return 0;
+    }
+    I->stats.jacs++;
+    double yp[SP_NSTATES];
+    const double *y0 = NV_DATA_S(y), *f0 = NV_DATA_S(fy);
+    memcpy(yp, y0, sizeof yp);
+    SP_FKCache fk = *m->fk;
+    fk.tight = 1;
+    for (int j = 0; j < SP_NSTATES; j++) {
+        double inc = sqrt(DBL_EPSILON) * fmax(fabs(y0[j]), m->nominal[j]);
+        yp[j] = y0[j] + inc;
+        inc = yp[j] - y0[j]; /* the increment actually represented */
+        I->stats.rhs++;
+        if (sp_eval(m->P, m->IP, m->G, m->M, m->in, yp, &fk, &I->ev, &I->rhs_msg) != SP_OK) {
+            I->rhs_status = SP_DOMAIN;
+            return 1; /* recoverable: ARKODE reduces the step */
+        }
+        for (int i = 0; i < SP_NSTATES; i++) J[j * SP_NSTATES + i] = (I->ev.dx[i] - f0[i]) / inc;
+        yp[j] = y0[j];
+    }
+    if (!I->J_saved) {
+        memcpy(I->J_backup, c->J, sizeof c->J);
+        I->J_saved = 1;
+    }
+    memcpy(c->J, J, sizeof c->J);
+    c->jac_valid = 1;
+    c->jac_age = 0;
+    c->jac_modes = *m->M;
+    return 0;
+}
+
+/* SUNDIALS' messages go to the instance (and from there to the FMI logger), never to stderr. */
 static void on_error(int code, const char *module, const char *function, char *msg, void *ud) {
     SP_Integrator *I = (SP_Integrator *)ud;
-    snprintf(I->cvode_msg, sizeof I->cvode_msg, "%.180s (%.20s, %.30s, flag %d)", msg, module, function, code);
+    snprintf(I->sun_msg, sizeof I->sun_msg, "%.180s (%.20s, %.30s, flag %d)", msg, module, function, code);
 }
+
+void sp_carry_init(SP_Carry *c) { memset(c, 0, sizeof *c); }
 
 SP_Status sp_integrator_new(SP_Integrator **out, SP_Msg *msg) {
     SP_Integrator *I = (SP_Integrator *)calloc(1, sizeof *I);
@@ -64,84 +157,224 @@ SP_Status sp_integrator_new(SP_Integrator **out, SP_Msg *msg) {
     if (ok) {
         I->y = N_VNew_Serial(SP_NSTATES, I->ctx);
         I->abstol = N_VNew_Serial(SP_NSTATES, I->ctx);
-        I->cvode = CVodeCreate(CV_BDF, I->ctx);
-        ok = I->y && I->abstol && I->cvode;
-    }
-    if (ok) {
-        N_VConst(0.0, I->y);
-        N_VConst(1.0, I->abstol);
-        ok = CVodeInit(I->cvode, rhs, 0.0, I->y) == CV_SUCCESS &&
-             CVodeSetUserData(I->cvode, I) == CV_SUCCESS &&
-             CVodeSetErrHandlerFn(I->cvode, on_error, I) == CV_SUCCESS &&
-             CVodeRootInit(I->cvode, SP_NEVENTS, roots) == CV_SUCCESS &&
-             CVodeSetNoInactiveRootWarn(I->cvode) == CV_SUCCESS &&
-             CVodeSetMaxNumSteps(I->cvode, 200000) == CV_SUCCESS;
-    }
-    if (ok) {
-        I->A = SUNDenseMatrix(SP_NSTATES, SP_NSTATES, I->ctx);
-        I->LS = I->A ? SUNLinSol_Dense(I->y, I->A, I->ctx) : NULL;
-        ok = I->LS && CVodeSetLinearSolver(I->cvode, I->LS, I->A) == CV_SUCCESS;
+        ok = I->y && I->abstol;
     }
     if (!ok) {
-        snprintf(msg->text, sizeof msg->text, "could not set up CVODE");
+        snprintf(msg->text, sizeof msg->text, "could not set up SUNDIALS");
         sp_integrator_free(I);
         return SP_DOMAIN;
     }
+    N_VConst(0.0, I->y);
+    N_VConst(1.0, I->abstol);
     *out = I;
     return SP_OK;
+}
+
+/* The method objects, created on first use (an instance that never uses a method pays nothing
+ * for it). Returns 0 on failure. */
+static int ensure_cvode(SP_Integrator *I) {
+    if (I->cvode) return 1;
+    I->cvode = CVodeCreate(CV_BDF, I->ctx);
+    int ok = I->cvode && CVodeInit(I->cvode, rhs, 0.0, I->y) == CV_SUCCESS &&
+             CVodeSetUserData(I->cvode, I) == CV_SUCCESS &&
+             CVodeSetErrHandlerFn(I->cvode, on_error, I) == CV_SUCCESS &&
+             CVodeRootInit(I->cvode, SP_NEVENTS, roots) == CV_SUCCESS &&
+             CVodeSetNoInactiveRootWarn(I->cvode) == CV_SUCCESS;
+    if (ok) {
+        I->A_cv = SUNDenseMatrix(SP_NSTATES, SP_NSTATES, I->ctx);
+        I->LS_cv = I->A_cv ? SUNLinSol_Dense(I->y, I->A_cv, I->ctx) : NULL;
+        ok = I->LS_cv && CVodeSetLinearSolver(I->cvode, I->LS_cv, I->A_cv) == CV_SUCCESS;
+    }
+    return ok;
+}
+
+static int ensure_erk(SP_Integrator *I) {
+    if (I->erk) return 1;
+    I->erk = ERKStepCreate(rhs, 0.0, I->y, I->ctx);
+    return I->erk && ERKStepSetUserData(I->erk, I) == ARK_SUCCESS &&
+           ERKStepSetErrHandlerFn(I->erk, on_error, I) == ARK_SUCCESS &&
+           ERKStepSetTableNum(I->erk, SP_ERK_TABLE) == ARK_SUCCESS &&
+           ERKStepRootInit(I->erk, SP_NEVENTS, roots) == ARK_SUCCESS &&
+           ERKStepSetNoInactiveRootWarn(I->erk) == ARK_SUCCESS;
+}
+
+static int ensure_ark(SP_Integrator *I) {
+    if (I->ark) return 1;
+    I->ark = ARKStepCreate(NULL, rhs, 0.0, I->y, I->ctx);
+    int ok = I->ark && ARKStepSetUserData(I->ark, I) == ARK_SUCCESS &&
+             ARKStepSetErrHandlerFn(I->ark, on_error, I) == ARK_SUCCESS &&
+             ARKStepSetTableNum(I->ark, SP_DIRK_TABLE, ARKODE_ERK_NONE) == ARK_SUCCESS &&
+             ARKStepRootInit(I->ark, SP_NEVENTS, roots) == ARK_SUCCESS &&
+             ARKStepSetNoInactiveRootWarn(I->ark) == ARK_SUCCESS;
+    if (ok) {
+        I->A_ark = SUNDenseMatrix(SP_NSTATES, SP_NSTATES, I->ctx);
+        I->LS_ark = I->A_ark ? SUNLinSol_Dense(I->y, I->A_ark, I->ctx) : NULL;
+        ok = I->LS_ark && ARKStepSetLinearSolver(I->ark, I->LS_ark, I->A_ark) == ARK_SUCCESS &&
+             ARKStepSetJacFn(I->ark, jac) == ARK_SUCCESS;
+    }
+    return ok;
 }
 
 void sp_integrator_free(SP_Integrator *I) {
     if (!I) return;
     if (I->cvode) CVodeFree(&I->cvode);
-    if (I->LS) SUNLinSolFree(I->LS);
-    if (I->A) SUNMatDestroy(I->A);
+    if (I->erk) ERKStepFree(&I->erk);
+    if (I->ark) ARKStepFree(&I->ark);
+    if (I->LS_cv) SUNLinSolFree(I->LS_cv);
+    if (I->A_cv) SUNMatDestroy(I->A_cv);
+    if (I->LS_ark) SUNLinSolFree(I->LS_ark);
+    if (I->A_ark) SUNMatDestroy(I->A_ark);
     if (I->y) N_VDestroy(I->y);
     if (I->abstol) N_VDestroy(I->abstol);
     if (I->ctx) SUNContext_Free(&I->ctx);
     free(I);
 }
 
+void sp_integrator_stats(const SP_Integrator *I, SP_IntStats *s) { *s = I->stats; }
+
+/* One integration run of a method from (t, y) towards t1, stopping at the first root:
+ * returns the SUNDIALS flag (< 0: failure; a root: 2; t1 reached: otherwise) and the time
+ * reached; *nst counts the internal steps, *h_last the step size the method proposes next. */
+static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, double t, double t1, double h0,
+                      long budget, double *tret, long *nst, double *h_last) {
+    int flag;
+    long n = 0;
+    realtype tr = t, hl = 0.0;
+    double hmax = sp->h_max > 0 ? sp->h_max : 0.0;
+    if (method == SP_CS_BDF) {
+        if (!ensure_cvode(I)) return -100;
+        if (CVodeReInit(I->cvode, t, I->y) != CV_SUCCESS ||
+            CVodeSVtolerances(I->cvode, sp->rtol, I->abstol) != CV_SUCCESS ||
+            CVodeSetMaxStep(I->cvode, hmax) != CV_SUCCESS || CVodeSetStopTime(I->cvode, t1) != CV_SUCCESS ||
+            CVodeSetMaxNumSteps(I->cvode, budget) != CV_SUCCESS)
+            return -101;
+        flag = CVode(I->cvode, t1, I->y, &tr, CV_NORMAL);
+        long nl = 0, nje = 0;
+        CVodeGetNumSteps(I->cvode, &n);
+        CVodeGetNumLinSolvSetups(I->cvode, &nl);
+        CVodeGetNumJacEvals(I->cvode, &nje);
+        I->stats.lin_setups += nl;
+        I->stats.jacs += nje;
+        flag = flag == CV_ROOT_RETURN ? 2 : flag;
+    } else if (method == SP_CS_EXPLICIT) {
+        if (!ensure_erk(I)) return -100;
+        if (ERKStepReInit(I->erk, rhs, t, I->y) != ARK_SUCCESS ||
+            ERKStepSVtolerances(I->erk, sp->rtol, I->abstol) != ARK_SUCCESS ||
+            ERKStepSetInitStep(I->erk, h0) != ARK_SUCCESS || ERKStepSetMaxStep(I->erk, hmax) != ARK_SUCCESS ||
+            ERKStepSetStopTime(I->erk, t1) != ARK_SUCCESS || ERKStepSetMaxNumSteps(I->erk, budget) != ARK_SUCCESS)
+            return -101;
+        flag = ERKStepEvolve(I->erk, t1, I->y, &tr, ARK_NORMAL);
+        ERKStepGetNumSteps(I->erk, &n);
+        ERKStepGetCurrentStep(I->erk, &hl);
+        flag = flag == ARK_ROOT_RETURN ? 2 : flag;
+    } else {
+        if (!ensure_ark(I)) return -100;
+        if (ARKStepReInit(I->ark, NULL, rhs, t, I->y) != ARK_SUCCESS ||
+            ARKStepSVtolerances(I->ark, sp->rtol, I->abstol) != ARK_SUCCESS ||
+            ARKStepSetInitStep(I->ark, h0) != ARK_SUCCESS || ARKStepSetMaxStep(I->ark, hmax) != ARK_SUCCESS ||
+            ARKStepSetStopTime(I->ark, t1) != ARK_SUCCESS || ARKStepSetMaxNumSteps(I->ark, budget) != ARK_SUCCESS)
+            return -101;
+        flag = ARKStepEvolve(I->ark, t1, I->y, &tr, ARK_NORMAL);
+        long nl = 0;
+        ARKStepGetNumSteps(I->ark, &n);
+        ARKStepGetNumLinSolvSetups(I->ark, &nl);
+        ARKStepGetCurrentStep(I->ark, &hl);
+        I->stats.lin_setups += nl;
+        I->carry->jac_age += n;
+        flag = flag == ARK_ROOT_RETURN ? 2 : flag;
+    }
+    I->stats.steps += n;
+    *nst = n;
+    *tret = (double)tr;
+    *h_last = (double)hl;
+    return flag;
+}
+
+/* The at-rest shortcut (SP_REST_FRAC): 1 when nothing would move over the step. */
+static int at_rest_now(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp, const SP_Eval *ev0,
+                       const double x[SP_NSTATES], double h) {
+    const SP_Eval *ev = ev0;
+    if (!ev) {
+        I->stats.rhs++;
+        if (sp_eval(m->P, m->IP, m->G, m->M, m->in, x, m->fk, &I->ev, &I->rhs_msg) != SP_OK) return 0;
+        ev = &I->ev;
+    }
+    for (int k = 0; k < SP_NSTATES; k++) {
+        double w = sp->rtol * fabs(x[k]) + sp->atol * m->nominal[k];
+        if (!(fabs(ev->dx[k]) * h <= SP_REST_FRAC * w)) return 0;
+    }
+    return 1;
+}
+
 SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp,
-                       double x[SP_NSTATES], double t0, double t1, int *n_events, SP_Msg *msg) {
+                       const SP_MethodParams *mp, SP_Carry *c, const SP_Eval *ev0,
+                       double x[SP_NSTATES], double t0, double t1, int *n_events, int *at_rest,
+                       SP_Msg *msg) {
     double x0[SP_NSTATES];
     SP_Modes M0 = *m->M;
     SP_FKCache fk0 = *m->fk;
     memcpy(x0, x, sizeof x0);
     *n_events = 0;
+    *at_rest = 0;
     I->m = m;
-    I->cvode_msg[0] = '\0';
+    I->carry = c;
+    I->jac_calls = 0;
+    I->J_saved = 0;
+    I->sun_msg[0] = '\0';
     I->rhs_status = SP_OK;
+    I->stats.calls++;
     for (int k = 0; k < SP_NSTATES; k++) NV_Ith_S(I->abstol, k) = sp->atol * m->nominal[k];
 
-    double t = t0;
+    if (at_rest_now(I, m, sp, ev0, x, t1 - t0)) {
+        *at_rest = 1;
+        I->stats.rest_shortcuts++;
+        I->m = NULL;
+        return SP_OK;
+    }
+    /* the carry of t0, restored on failure (J only if it was replaced: J_backup) */
+    const double h_next0 = c->h_next;
+    const int active0 = c->active, hold0 = c->hold, jac_valid0 = c->jac_valid;
+    const long jac_age0 = c->jac_age;
+    const SP_Modes jac_modes0 = c->jac_modes;
+
+    int method = mp->method;
+    if (method == SP_CS_AUTO) method = c->active == SP_CS_IMPLICIT ? SP_CS_IMPLICIT : SP_CS_EXPLICIT;
+    long budget = mp->max_steps > 0 ? mp->max_steps : SP_DEFAULT_MAX_STEPS, used = 0;
+    long rhs_before = I->stats.rhs;
+    double t = t0, h_last = 0.0;
+    double h0 = (c->h_next > 0 && c->h_next < t1 - t0) ? c->h_next : t1 - t0;
     SP_Status st = SP_OK;
     while (t < t1) {
         memcpy(NV_DATA_S(I->y), x, SP_NSTATES * sizeof(double));
-        if (CVodeReInit(I->cvode, t, I->y) != CV_SUCCESS ||
-            CVodeSVtolerances(I->cvode, sp->rtol, I->abstol) != CV_SUCCESS ||
-            CVodeSetMaxStep(I->cvode, sp->h_max > 0 ? sp->h_max : 0.0) != CV_SUCCESS ||
-            CVodeSetStopTime(I->cvode, t1) != CV_SUCCESS) {
-            snprintf(msg->text, sizeof msg->text, "CVODE rejected the solver settings: %.260s",
-                     I->cvode_msg[0] ? I->cvode_msg : "invalid tolerance or step");
+        double tret = t;
+        long nst = 0;
+        if (h0 > t1 - t) h0 = t1 - t;
+        int flag = run_method(I, method, sp, t, t1, h0, budget - used, &tret, &nst, &h_last);
+        used += nst;
+        if (flag == -100 || flag == -101) {
+            snprintf(msg->text, sizeof msg->text, "%s: %.260s",
+                     flag == -100 ? "could not set up the integrator" : "the integrator rejected the solver settings",
+                     I->sun_msg[0] ? I->sun_msg : "invalid tolerance or step");
             st = SP_DOMAIN;
             break;
         }
-        realtype tret = t;
-        int flag = CVode(I->cvode, t1, I->y, &tret, CV_NORMAL);
         if (flag < 0) {
-            if (I->rhs_status != SP_OK)
-                snprintf(msg->text, sizeof msg->text, "CVODE failed at t = %.9g s: %.160s (%.100s)", (double)tret,
-                         I->rhs_msg.text, I->cvode_msg);
+            if (used >= budget)
+                snprintf(msg->text, sizeof msg->text,
+                         "more than %ld internal steps needed in one communication step (stopped at t = %.9g s)",
+                         budget, tret);
+            else if (I->rhs_status != SP_OK)
+                snprintf(msg->text, sizeof msg->text, "integration failed at t = %.9g s: %.160s (%.100s)", tret,
+                         I->rhs_msg.text, I->sun_msg);
             else
-                snprintf(msg->text, sizeof msg->text, "CVODE failed at t = %.9g s: %.260s", (double)tret,
-                         I->cvode_msg[0] ? I->cvode_msg : "unknown error");
+                snprintf(msg->text, sizeof msg->text, "integration failed at t = %.9g s: %.260s", tret,
+                         I->sun_msg[0] ? I->sun_msg : "unknown error");
             st = SP_DOMAIN;
             break;
         }
         memcpy(x, NV_DATA_S(I->y), SP_NSTATES * sizeof(double));
-        t = (flag == CV_ROOT_RETURN) ? (double)tret : t1;
-        if (flag == CV_ROOT_RETURN) {
+        t = (flag == 2) ? tret : t1;
+        if (flag == 2) {
             if (++*n_events > SP_MAX_EVENTS_PER_STEP) {
                 snprintf(msg->text, sizeof msg->text,
                          "more than %d events in one communication step ending at t = %.9g s (a Zeno "
@@ -154,13 +387,38 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             int n = sp_update_modes(m->P, m->IP, x, m->M, ch, &states_changed);
             if (m->on_change)
                 for (int k = 0; k < n && k < SP_MAX_CHANGES; k++) m->on_change(m->ctx, t, &ch[k]);
+            if (h_last > 0) h0 = h_last;
         }
     }
     if (st != SP_OK) {
         memcpy(x, x0, sizeof x0);
         *m->M = M0;
         *m->fk = fk0;
+        if (I->J_saved) memcpy(c->J, I->J_backup, sizeof c->J);
+        c->h_next = h_next0;
+        c->active = active0;
+        c->hold = hold0;
+        c->jac_valid = jac_valid0;
+        c->jac_age = jac_age0;
+        c->jac_modes = jac_modes0;
+        I->m = NULL;
+        return st;
+    }
+    /* carried to the next communication step */
+    c->h_next = method == SP_CS_BDF ? 0.0 : h_last;
+    if (mp->method == SP_CS_AUTO) {
+        if (method == SP_CS_EXPLICIT && I->stats.rhs - rhs_before > SP_AUTO_MAX_RHS) {
+            c->active = SP_CS_IMPLICIT;
+            c->hold = SP_AUTO_HOLD;
+            c->h_next = 0.0;
+            I->stats.switches_to_implicit++;
+        } else if (method == SP_CS_IMPLICIT && --c->hold <= 0) {
+            c->active = SP_CS_EXPLICIT;
+            c->hold = 0;
+            c->h_next = 0.0;
+            I->stats.switches_to_explicit++;
+        }
     }
     I->m = NULL;
-    return st;
+    return SP_OK;
 }

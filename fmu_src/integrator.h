@@ -1,11 +1,22 @@
-/* Embedded integrator for Co-Simulation: SUNDIALS CVODE (BDF, Newton, dense linear solver) on
- * the physics of physics.c, with root finding on the event indicators and the mode sweep of
- * docs/model.md 7.4 at every root. Plain C, no FMI types; the SUNDIALS objects are private to
- * one SP_Integrator (one SUNContext each), so instances are independent.
+/* Embedded integrators for Co-Simulation, all from SUNDIALS, on the physics of physics.c, with
+ * root finding on the event indicators and the mode sweep of docs/model.md 7.4 at every root.
+ * Plain C, no FMI types; the SUNDIALS objects are private to one SP_Integrator (one SUNContext
+ * each), so instances are independent.
  *
- * Every call of sp_integrate starts CVODE afresh (CVodeReInit) at t0 from x: the result of a
- * communication step depends only on (t0, x, modes, inputs, parameters, FK warm start), which is
- * what makes FMU-state rollback bit-for-bit without serialising CVODE's history. */
+ * Methods (cs.method, chosen per instance):
+ *   SP_CS_EXPLICIT  ARKODE ERKStep, the Bogacki-Shampine 3(2) pair (adaptive explicit RK);
+ *   SP_CS_IMPLICIT  ARKODE ARKStep, the ESDIRK ARK324L2SA_DIRK_4_2_3 (L-stable, order 3), Newton
+ *                   with a dense linear solver and a difference-quotient Jacobian kept across
+ *                   communication steps (SP_Carry.J);
+ *   SP_CS_BDF       CVODE (BDF, Newton, dense; the Jacobian by CVODE's own difference quotients):
+ *                   the accuracy reference;
+ *   SP_CS_AUTO      explicit, switching to implicit while the explicit method is stiffness-bound
+ *                   (the rule in integrator.c, "auto").
+ *
+ * Every call of sp_integrate starts the method afresh at t0 from x (ReInit): the result of a
+ * communication step depends only on (t0, x, modes, inputs, parameters, FK warm start) and on
+ * the SP_Carry it is given, which the caller keeps in its FMU state. That is what makes
+ * FMU-state rollback and serialization bit for bit without serialising SUNDIALS' history. */
 #ifndef SP_INTEGRATOR_H
 #define SP_INTEGRATOR_H
 
@@ -18,6 +29,35 @@ typedef struct SP_Integrator SP_Integrator;
 typedef struct {
     double rtol, atol, h_max;
 } SP_SolverParams;
+
+/* Values of the cs.method enumeration (modelDescription.xml). */
+typedef enum { SP_CS_AUTO = 1, SP_CS_EXPLICIT = 2, SP_CS_IMPLICIT = 3, SP_CS_BDF = 4 } SP_CSMethod;
+#define SP_CS_METHOD_MIN 1
+#define SP_CS_METHOD_MAX 4
+
+/* Method choice and the bound on a call's work (every method honours max_steps: internal steps
+ * per sp_integrate call, over all event restarts; 0 = the default SP_DEFAULT_MAX_STEPS). */
+typedef struct {
+    int method;
+    long max_steps;
+} SP_MethodParams;
+#define SP_DEFAULT_MAX_STEPS 200000
+
+/* What one communication step hands to the next: part of the FMU state (copied by
+ * fmi2GetFMUstate, serialized field by field). No pointers. */
+typedef struct {
+    double h_next;  /* explicit/implicit: the step size the method proposed at the end of the
+                       last communication step (0: none; the first step is then the whole step) */
+    int active;     /* auto: the method of the next step (SP_CS_EXPLICIT or SP_CS_IMPLICIT) */
+    int hold;       /* auto, implicit active: communication steps before explicit is tried again */
+    int jac_valid;  /* J is a Jacobian of the right-hand side in the modes jac_modes */
+    long jac_age;   /* internal implicit steps taken since J was computed */
+    SP_Modes jac_modes;
+    double J[SP_NSTATES * SP_NSTATES]; /* column-major (SUNDIALS dense layout) */
+} SP_Carry;
+
+/* Resets a carry to "nothing carried" (at initialisation and reset). */
+void sp_carry_init(SP_Carry *c);
 
 /* Everything the right-hand side needs (the integrator does not own it). */
 typedef struct {
@@ -33,13 +73,25 @@ typedef struct {
     void *ctx;
 } SP_ModelRef;
 
+/* Cumulative work counters of an integrator (diagnostics for benchmarks; not model state). */
+typedef struct {
+    long calls, rest_shortcuts, rhs, roots, jacs, steps, lin_setups, switches_to_implicit,
+        switches_to_explicit;
+} SP_IntStats;
+
 SP_Status sp_integrator_new(SP_Integrator **out, SP_Msg *msg);
 void sp_integrator_free(SP_Integrator *I);
+void sp_integrator_stats(const SP_Integrator *I, SP_IntStats *s);
 
-/* Integrates x from t0 to exactly t1, handling every state event inside. On failure x, the
- * modes and the FK warm start are those of t0 again, and msg says why. *n_events counts the
- * roots handled. */
+/* Integrates x from t0 to exactly t1, handling every state event inside, with the method of mp
+ * and the carry c (updated for the next step). ev0, if not NULL, is an evaluation of the model
+ * at (x, modes, inputs) with the current FK warm start (saves one evaluation). On failure x,
+ * the modes, the FK warm start and the carry are those of t0 again, and msg says why.
+ * *n_events counts the roots handled; *at_rest is set when the step took the at-rest shortcut
+ * (x, the modes and the FK warm start are then unchanged, bit for bit). */
 SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp,
-                       double x[SP_NSTATES], double t0, double t1, int *n_events, SP_Msg *msg);
+                       const SP_MethodParams *mp, SP_Carry *c, const SP_Eval *ev0,
+                       double x[SP_NSTATES], double t0, double t1, int *n_events, int *at_rest,
+                       SP_Msg *msg);
 
 #endif

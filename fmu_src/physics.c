@@ -405,6 +405,22 @@ SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_In
     return SP_OK;
 }
 
+void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M,
+                   const double x[SP_NSTATES], double z[SP_NEVENTS]) {
+    /* event indicators (7.3), positive while the mode holds: functions of the state and the
+     * modes only (the applied force needs no kinematics), so root finding skips the forward
+     * kinematics of a full evaluation */
+    const double stroke = P->d_max - P->d_min;
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double xp = x[SP_IDX(i, SP_K_X_POS)];
+        if (IP->frictionModel != SP_FRICTION_STICK_SLIP) z[3 * i] = 1.0;
+        else if (M->slip[i] == 0) z[3 * i] = P->F_s0 - fabs(sp_applied_force(P, M, i, x));
+        else z[3 * i] = M->slip[i] * x[SP_IDX(i, SP_K_X_POS_DOT)];
+        z[3 * i + 1] = M->lower[i] ? -xp : xp;
+        z[3 * i + 2] = M->upper[i] ? xp - stroke : stroke - xp;
+    }
+}
+
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                   const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                   SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg) {
@@ -472,13 +488,7 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
         if (V < -P->u_max) V = -P->u_max;
         double F = P->k_rod * (P->d_min + xp - d[i]) + P->c_rod * (xpd - d_dot[i]);
         double Fstop = sp_end_stop(P, M->lower[i], M->upper[i], xp, xpd);
-        /* event indicators (7.3): positive while the mode holds */
         ev->F_app[i] = sp_applied_force(P, M, i, x);
-        if (!stick_slip) ev->z[3 * i] = 1.0;
-        else if (M->slip[i] == 0) ev->z[3 * i] = P->F_s0 - fabs(ev->F_app[i]);
-        else ev->z[3 * i] = M->slip[i] * xpd;
-        ev->z[3 * i + 1] = M->lower[i] ? -xp : xp;
-        ev->z[3 * i + 2] = M->upper[i] ? xp - stroke : stroke - xp;
         ev->dx[SP_IDX(i, SP_K_P_D)] = -P->gamma1 * P->A_pn * (p_p / v_p + p_n / v_n) * xpd +
                                      P->gamma1 * P->R_g * P->T_s * P->k_v * V * (1 / v_p + 1 / v_n);
         ev->dx[SP_IDX(i, SP_K_X_POS)] = xpd;
@@ -552,6 +562,7 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
             sp_dot(K.s[i], ai) + (sp_dot(ui, ui) - d_dot[i] * d_dot[i]) / d[i];
     }
 
+    sp_indicators(P, IP, M, x, ev->z);
     memcpy(ev->out.pose, pose, sizeof pose);
     memcpy(ev->out.vel, v, 3 * sizeof(double));
     memcpy(ev->out.omega, w, 3 * sizeof(double));

@@ -145,6 +145,10 @@ void sp_initial_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NS
  * changes. */
 int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M,
                     SP_ModeChange changes[SP_MAX_CHANGES], int *states_changed);
+/* Event indicators (7.3) from the state and the modes alone, without kinematics: the values
+ * sp_eval writes into ev->z (root finding calls this, not sp_eval). */
+void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M,
+                   const double x[SP_NSTATES], double z[SP_NEVENTS]);
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                   const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                   SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);

@@ -63,6 +63,16 @@
     <Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>
     <Unit name="s"><BaseUnit s="1"/></Unit>
   </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="CSMethod">
+      <Enumeration>
+        <Item name="auto" value="1" description="explicit (ERK) while it is cheap, implicit (DIRK) while the explicit method is stiffness-bound"/>
+        <Item name="explicit" value="2" description="SUNDIALS ARKODE ERKStep, Bogacki-Shampine 3(2) pair"/>
+        <Item name="implicit" value="3" description="SUNDIALS ARKODE ARKStep, ESDIRK 3(2) with a Jacobian kept across steps"/>
+        <Item name="bdf" value="4" description="SUNDIALS CVODE (BDF), the accuracy reference"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Events: initialisation, stick-slip transitions, end-stop contacts"/>
     <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
@@ -746,7 +756,7 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- index 169 -->
-    <ScalarVariable name="cs.rtol" valueReference="350" description="Co-Simulation: relative tolerance of the embedded CVODE (BDF) solver" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="cs.rtol" valueReference="350" description="Co-Simulation: relative tolerance of the embedded solver" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="1e-14" max="0.1" start="1e-06"/>
     </ScalarVariable>
     <!-- index 170 -->
@@ -756,6 +766,10 @@
     <!-- index 171 -->
     <ScalarVariable name="cs.h_max" valueReference="352" description="Co-Simulation: largest internal step of the embedded solver (0: unlimited)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 172 -->
+    <ScalarVariable name="cs.method" valueReference="353" description="Co-Simulation: integration method of fmi2DoStep (auto, explicit, implicit, bdf)" causality="parameter" variability="tunable" initial="exact">
+      <Enumeration declaredType="CSMethod" start="1"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -44,7 +44,7 @@ class _Instance:
 
     def _set_start(self, values):
         reals = {k: v for k, v in values.items() if self.vars[k].type == "Real"}
-        ints = {k: v for k, v in values.items() if self.vars[k].type == "Integer"}
+        ints = {k: v for k, v in values.items() if self.vars[k].type in ("Integer", "Enumeration")}
         if reals:
             self.fmu.setReal([self.vr[k] for k in reals], [float(v) for v in reals.values()])
         if ints:

@@ -68,7 +68,7 @@ def test_only_fmi2_symbols_are_exported(fmu_path, tmp_path):
 
 
 SUNDIALS_STATIC = " ".join(f"/usr/lib/x86_64-linux-gnu/lib{n}.a" for n in
-                           ("sundials_cvode", "sundials_nvecserial", "sundials_sunlinsoldense", "sundials_sunmatrixdense"))
+                           ("sundials_arkode", "sundials_cvode", "sundials_nvecserial", "sundials_sunlinsoldense", "sundials_sunmatrixdense"))
 
 
 @pytest.mark.parametrize("fmi_type", ["ModelExchange", "CoSimulation"])
