@@ -1,51 +1,120 @@
-/* Benchmark: wall time of one 1 ms fmi2DoStep (Co-Simulation, embedded CVODE), through the FMI
- * entry points, in two regimes:
- *   moving: valves driven by 3 Hz sines of 1.5 V with phase offsets (pistons slide, reverse and
- *           stick: stick-slip events inside the steps), default solver settings;
- *   at rest: u = 0 from the equilibrium (all pistons stuck).
- *   build/release/bench_dostep [steps]
- */
+/* Benchmark: cost of one 1 ms fmi2DoStep (Co-Simulation), through the FMI entry points, per
+ * integration method (cs.method) and scenario:
+ *   moving:   valves driven by 3 Hz sines of 1.5 V with phase offsets (pistons slide, reverse and
+ *             stick: stick-slip events inside the steps), default parameters;
+ *   rest:     u = 0 from the equilibrium (all pistons stuck);
+ *   smooth:   the moving case with the smooth friction model (frictionModel = 1, no friction
+ *             events; stiff at v = 0);
+ *   endstop:  all valves at -3 V for 0.6 s, then closed for 0.6 s, from the equilibrium again
+ *             every 1.2 s (pistons run into their lower end stops, bounce and stick).
+ * For each: mean, median, 99.9th percentile and largest single-step wall time, and the work per
+ * step from the integrator's counters (right-hand-side evaluations including those of
+ * difference-quotient Jacobians, root-function evaluations, Jacobian evaluations, internal steps,
+ * at-rest shortcuts).
+ *   build/release/bench_dostep [steps [methods [scenarios]]]
+ *   e.g. bench_dostep 5000 auto,bdf moving,rest        (default: 5000, all methods, all scenarios)
+ * Wall times on a shared machine are noisy: run it several times (min/median of the runs), or use
+ * `valgrind --tool=callgrind` for load-independent instruction counts. */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 
 #include "fmi2Functions.h"
 #include "bench_common.h"
+#include "integrator.h"
 #include "model_vars.h"
 
-static int run(const char *label, long n, int moving) {
+int sp_glue_cs_stats(fmi2Component c, SP_IntStats *s); /* fmi2_glue.c, linked statically */
+
+static const char *const METHODS[] = {"auto", "explicit", "implicit", "bdf"};
+static const char *const SCENARIOS[] = {"moving", "rest", "smooth", "endstop"};
+
+static int cmp(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static int run(int method, int scenario, long n) {
     fmi2CallbackFunctions cb = {logger, NULL, NULL, NULL, NULL};
     fmi2Component c = fmi2Instantiate("bench", fmi2CoSimulation, SP_MODEL_GUID, "", &cb, fmi2False, fmi2False);
+    const fmi2ValueReference method_vr = 353, friction_vr = 341;
+    fmi2Integer mv = method + 1, fm = 1;
     if (!c || fmi2SetupExperiment(c, fmi2False, 0, 0, fmi2False, 0) != fmi2OK ||
+        fmi2SetInteger(c, &method_vr, 1, &mv) != fmi2OK ||
+        (scenario == 2 && fmi2SetInteger(c, &friction_vr, 1, &fm) != fmi2OK) ||
         fmi2EnterInitializationMode(c) != fmi2OK || fmi2ExitInitializationMode(c) != fmi2OK) {
         fprintf(stderr, "initialisation failed\n");
         return 1;
     }
     const fmi2ValueReference u_vr[6] = {1, 2, 3, 4, 5, 6}, z_vr = 202;
-    double h = 1e-3, t = 0, z = 0, t0 = now();
+    double h = 1e-3, t = 0, z = 0;
+    double *dt = (double *)malloc((size_t)n * sizeof(double));
+    if (!dt) return 1;
+    SP_IntStats s0, s1;
+    sp_glue_cs_stats(c, &s0);
+    double total = 0;
     for (long k = 0; k < n; k++) {
-        if (moving) {
+        /* endstop: the 1.2 s run from the equilibrium again every 1200 steps (a second push
+         * from the stop would drive a chamber pressure to zero with this valve model); untimed */
+        if (scenario == 3 && k > 0 && k % 1200 == 0) {
+            if (fmi2Reset(c) != fmi2OK || fmi2SetupExperiment(c, fmi2False, 0, 0, fmi2False, 0) != fmi2OK ||
+                fmi2SetInteger(c, &method_vr, 1, &mv) != fmi2OK || fmi2EnterInitializationMode(c) != fmi2OK ||
+                fmi2ExitInitializationMode(c) != fmi2OK)
+                return 1;
+            t = 0;
+        }
+        double t_start = now();
+        if (scenario == 0 || scenario == 2) {
             double u[6];
             for (int i = 0; i < 6; i++) u[i] = 1.5 * sin(2 * 3.14159265358979 * 3.0 * t + i * 1.0471975512);
+            fmi2SetReal(c, u_vr, 6, u);
+        } else if (scenario == 3) {
+            double u[6];
+            for (int i = 0; i < 6; i++) u[i] = t < 0.6 - 1e-9 ? -3.0 : 0.0;
             fmi2SetReal(c, u_vr, 6, u);
         }
         if (fmi2DoStep(c, t, h, fmi2True) != fmi2OK) {
             fprintf(stderr, "fmi2DoStep failed at t = %g\n", t);
             return 1;
         }
-        t += h;
         fmi2GetReal(c, &z_vr, 1, &z);
+        dt[k] = now() - t_start;
+        total += dt[k];
+        t += h;
     }
-    double dt = now() - t0;
-    printf("fmi2DoStep(1 ms), %-8s: %7.1f us per step (%ld steps = %g s simulated, %.3f x real time; pose.z %.6f m)\n",
-           label, 1e6 * dt / n, n, n * h, dt / (n * h), z);
+    sp_glue_cs_stats(c, &s1);
+    qsort(dt, (size_t)n, sizeof(double), cmp);
+    double med = dt[n / 2], p999 = dt[(long)floor(0.999 * (n - 1))], mx = dt[n - 1];
+    printf("%-8s %-8s  %7.1f us per step (%ld steps = %g s simulated; pose.z %.6f m)  median %6.1f  "
+           "p99.9 %7.1f  max %7.1f us | per step: rhs %5.1f  roots %5.1f  jac %5.2f  steps %5.2f  "
+           "rest %4.2f  switches %ld/%ld\n",
+           SCENARIOS[scenario], METHODS[method], 1e6 * total / n, n, n * h, z, 1e6 * med, 1e6 * p999,
+           1e6 * mx, (double)(s1.rhs - s0.rhs) / n, (double)(s1.roots - s0.roots) / n,
+           (double)(s1.jacs - s0.jacs) / n, (double)(s1.steps - s0.steps) / n,
+           (double)(s1.rest_shortcuts - s0.rest_shortcuts) / n, s1.switches_to_implicit - s0.switches_to_implicit,
+           s1.switches_to_explicit - s0.switches_to_explicit);
+    free(dt);
     fmi2FreeInstance(c);
+    return 0;
+}
+
+static int listed(const char *list, const char *name) {
+    if (!list || !*list || strcmp(list, "all") == 0) return 1;
+    size_t len = strlen(name);
+    for (const char *p = list; (p = strstr(p, name)) != NULL; p += len)
+        if ((p == list || p[-1] == ',') && (p[len] == ',' || p[len] == '\0')) return 1;
     return 0;
 }
 
 int main(int argc, char **argv) {
     long n = argc > 1 ? atol(argv[1]) : 5000;
-    return run("moving", n, 1) || run("at rest", n, 0);
+    const char *methods = argc > 2 ? argv[2] : NULL, *scenarios = argc > 3 ? argv[3] : NULL;
+    if (n < 1) n = 1;
+    for (int s = 0; s < 4; s++)
+        for (int m = 0; m < 4; m++)
+            if (listed(scenarios, SCENARIOS[s]) && listed(methods, METHODS[m]) && run(m, s, n)) return 1;
+    return 0;
 }

@@ -859,6 +859,15 @@ static void log_change(void *ctx, double t, const SP_ModeChange *ch) {
             ch->leg + 1, KIND[ch->kind], ch->F_app);
 }
 
+/* Logs a switch of method under cs.method = auto (logEvents). */
+static void log_switch(void *ctx, double t, int to, long rhs_evals) {
+    log_msg((Instance *)ctx, fmi2OK, LOG_EVENTS,
+            to == SP_CS_IMPLICIT
+                ? "t = %.9g s: cs.method auto switches to implicit (the explicit step needed %ld model evaluations)"
+                : "t = %.9g s: cs.method auto switches back to explicit (after %ld model evaluations in the last implicit step)",
+            t, rhs_evals);
+}
+
 /* ---- Model Exchange ---------------------------------------------------------------------- */
 
 fmi2Status fmi2EnterEventMode(fmi2Component c) {
@@ -978,7 +987,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     if (!(fabs(t - S->st.time) <= 1e-9 * (1.0 + fabs(t))))
         return fail(S, fmi2Error, fn, "currentCommunicationPoint %.17g is not the FMU's time %.17g", t, S->st.time);
     SP_ModelRef m = {&S->st.P, &S->st.IP, &S->st.G, &S->st.in, &S->st.M, &S->st.fk, SP_STATE_NOMINALS,
-                     log_change, S};
+                     log_change, S, log_switch};
     SP_Msg msg;
     int n_events = 0, at_rest = 0;
     SP_MethodParams mp = {S->st.cs_method, 0};

@@ -62,7 +62,7 @@ static int rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
     SP_Integrator *I = (SP_Integrator *)ud;
     const SP_ModelRef *m = I->m;
     I->stats.rhs++;
-    I->rhs_status = sp_eval(m->P, m->IP, m->G, m->M, m->in, NV_DATA_S(y), m->fk, &I->ev, &I->rhs_msg);
+    I->rhs_status = sp_eval_rhs(m->P, m->IP, m->G, m->M, m->in, NV_DATA_S(y), m->fk, &I->ev, &I->rhs_msg);
     if (I->rhs_status != SP_OK) return 1; /* recoverable: the method retries with a smaller step */
     memcpy(NV_DATA_S(ydot), I->ev.dx, sizeof I->ev.dx);
     return 0;
@@ -120,7 +120,7 @@ static int jac(realtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud, N_Ve
         yp[j] = y0[j] + inc;
         inc = yp[j] - y0[j]; /* the increment actually represented */
         I->stats.rhs++;
-        if (sp_eval(m->P, m->IP, m->G, m->M, m->in, yp, &fk, &I->ev, &I->rhs_msg) != SP_OK) {
+        if (sp_eval_rhs(m->P, m->IP, m->G, m->M, m->in, yp, &fk, &I->ev, &I->rhs_msg) != SP_OK) {
             I->rhs_status = SP_DOMAIN;
             return 1; /* recoverable: ARKODE reduces the step */
         }
@@ -293,10 +293,19 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, d
 /* The at-rest shortcut (SP_REST_FRAC): 1 when nothing would move over the step. */
 static int at_rest_now(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp, const SP_Eval *ev0,
                        const double x[SP_NSTATES], double h) {
+    /* first the rows that need no evaluation: x_pos' = x_pos_dot (0 while stuck) and d' = d_dot */
+    for (int i = 0; i < SP_NLEGS; i++) {
+        int stuck = m->IP->frictionModel == SP_FRICTION_STICK_SLIP && m->M->slip[i] == 0;
+        int kx = SP_IDX(i, SP_K_X_POS), kd = SP_IDX(i, SP_K_D);
+        double vx = stuck ? 0.0 : x[SP_IDX(i, SP_K_X_POS_DOT)], vd = x[SP_IDX(i, SP_K_D_DOT)];
+        if (!(fabs(vx) * h <= SP_REST_FRAC * (sp->rtol * fabs(x[kx]) + sp->atol * m->nominal[kx])) ||
+            !(fabs(vd) * h <= SP_REST_FRAC * (sp->rtol * fabs(x[kd]) + sp->atol * m->nominal[kd])))
+            return 0;
+    }
     const SP_Eval *ev = ev0;
     if (!ev) {
         I->stats.rhs++;
-        if (sp_eval(m->P, m->IP, m->G, m->M, m->in, x, m->fk, &I->ev, &I->rhs_msg) != SP_OK) return 0;
+        if (sp_eval_rhs(m->P, m->IP, m->G, m->M, m->in, x, m->fk, &I->ev, &I->rhs_msg) != SP_OK) return 0;
         ev = &I->ev;
     }
     for (int k = 0; k < SP_NSTATES; k++) {
@@ -407,16 +416,19 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
     /* carried to the next communication step */
     c->h_next = method == SP_CS_BDF ? 0.0 : h_last;
     if (mp->method == SP_CS_AUTO) {
-        if (method == SP_CS_EXPLICIT && I->stats.rhs - rhs_before > SP_AUTO_MAX_RHS) {
+        long n_rhs = I->stats.rhs - rhs_before;
+        if (method == SP_CS_EXPLICIT && n_rhs > SP_AUTO_MAX_RHS) {
             c->active = SP_CS_IMPLICIT;
             c->hold = SP_AUTO_HOLD;
             c->h_next = 0.0;
             I->stats.switches_to_implicit++;
+            if (m->on_switch) m->on_switch(m->ctx, t1, SP_CS_IMPLICIT, n_rhs);
         } else if (method == SP_CS_IMPLICIT && --c->hold <= 0) {
             c->active = SP_CS_EXPLICIT;
             c->hold = 0;
             c->h_next = 0.0;
             I->stats.switches_to_explicit++;
+            if (m->on_switch) m->on_switch(m->ctx, t1, SP_CS_EXPLICIT, n_rhs);
         }
     }
     I->m = NULL;

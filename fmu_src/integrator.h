@@ -71,6 +71,8 @@ typedef struct {
     /* called for every mode change at an event (may be NULL) */
     void (*on_change)(void *ctx, double t, const SP_ModeChange *change);
     void *ctx;
+    /* called when auto switches method at the end of a step (may be NULL); to: SP_CS_* */
+    void (*on_switch)(void *ctx, double t, int to, long rhs_evals);
 } SP_ModelRef;
 
 /* Cumulative work counters of an integrator (diagnostics for benchmarks; not model state). */

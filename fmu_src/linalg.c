@@ -45,22 +45,3 @@ void sp_lu6_solve(const double LU[6][6], const int piv[6], double b[6]) {
         b[r] /= LU[r][r];
     }
 }
-
-void sp_cross(const double a[3], const double b[3], double out[3]) {
-    double x = a[1] * b[2] - a[2] * b[1];
-    double y = a[2] * b[0] - a[0] * b[2];
-    double z = a[0] * b[1] - a[1] * b[0];
-    out[0] = x;
-    out[1] = y;
-    out[2] = z;
-}
-
-double sp_dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-void sp_matvec3(const double M[3][3], const double v[3], double out[3]) {
-    double r[3];
-    for (int i = 0; i < 3; i++) r[i] = M[i][0] * v[0] + M[i][1] * v[1] + M[i][2] * v[2];
-    out[0] = r[0];
-    out[1] = r[1];
-    out[2] = r[2];
-}

@@ -421,9 +421,9 @@ void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M
     }
 }
 
-SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
-                  const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
-                  SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg) {
+static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
+                      const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
+                      SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg, int joint_angles) {
     const double stroke = P->d_max - P->d_min;
     double d[SP_NLEGS], d_dot[SP_NLEGS];
     for (int i = 0; i < SP_NLEGS; i++) {
@@ -513,7 +513,12 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
     load_wrench(P, in, K.R, W, r_c);
     for (int i = 0; i < SP_NLEGS; i++) /* + J^T F (eq. 42) */
         for (int c = 0; c < 6; c++) W[c] += K.J[i][c] * ev->out.F[i];
-    double Ib[3] = {P->I_xx, P->I_yy, P->I_zz}, Ic[3][3];
+    /* The mass matrix [[m I, -m [r_c]x], [m [r_c]x, I_c - m [r_c]x^2]] (I_c = R I R^T about the
+     * c.g.) has the Schur complement I_c, so the accelerations follow in closed form:
+     * w_dot = I_c^-1 (b_M - r_c x b_F) with I_c^-1 = R I^-1 R^T, and v_dot = b_F / m + r_c x w_dot
+     * (no factorisation: the matrix is never singular for m, I_xx, I_yy, I_zz > 0). */
+    const double Ib[3] = {P->I_xx, P->I_yy, P->I_zz};
+    double Ic[3][3];
     for (int r = 0; r < 3; r++) /* I_c = R I R^T */
         for (int c = 0; c < 3; c++) {
             double s = 0;
@@ -526,26 +531,18 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
     sp_cross(w, r_c, wr);
     sp_cross(w, wr, wwr);
     sp_cross(r_c, wwr, rwwr);
-    double A[6][6], acc[6];
-    const double rx[3][3] = {{0, -r_c[2], r_c[1]}, {r_c[2], 0, -r_c[0]}, {-r_c[1], r_c[0], 0}};
-    for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++) {
-            double rxrx = 0;
-            for (int k = 0; k < 3; k++) rxrx += rx[r][k] * rx[k][c];
-            A[r][c] = (r == c) ? P->m : 0.0;
-            A[r][3 + c] = -P->m * rx[r][c];
-            A[3 + r][c] = P->m * rx[r][c];
-            A[3 + r][3 + c] = Ic[r][c] - P->m * rxrx;
-        }
+    double bF[3], bM[3], rbF[3], q[3], acc[6];
     for (int c = 0; c < 3; c++) {
-        acc[c] = W[c] - P->m * wwr[c];
-        acc[3 + c] = W[3 + c] - wIcw[c] - P->m * rwwr[c];
+        bF[c] = W[c] - P->m * wwr[c];
+        bM[c] = W[3 + c] - wIcw[c] - P->m * rwwr[c];
     }
-    if (sp_lu6(A, piv, 1e-14) != 0) {
-        set_msg(msg, "the platform mass matrix is singular");
-        return SP_SINGULAR;
-    }
-    sp_lu6_solve(A, piv, acc);
+    sp_cross(r_c, bF, rbF);
+    for (int k = 0; k < 3; k++) /* q = I^-1 R^T (b_M - r_c x b_F) */
+        q[k] = (K.R[0][k] * (bM[0] - rbF[0]) + K.R[1][k] * (bM[1] - rbF[1]) + K.R[2][k] * (bM[2] - rbF[2])) / Ib[k];
+    sp_matvec3(K.R, q, acc + 3);
+    double rw[3];
+    sp_cross(r_c, acc + 3, rw);
+    for (int c = 0; c < 3; c++) acc[c] = bF[c] / P->m + rw[c];
     const double *vdot = acc, *wdot = acc + 3;
 
     /* Leg accelerations: d_ddot_i = s_i.(v_dot + w_dot x Rb_i + w x (w x Rb_i)) + (|u_i|^2 - d_dot_i^2)/d_i */
@@ -566,7 +563,7 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
     memcpy(ev->out.pose, pose, sizeof pose);
     memcpy(ev->out.vel, v, 3 * sizeof(double));
     memcpy(ev->out.omega, w, 3 * sizeof(double));
-    sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
+    if (joint_angles) sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
     for (int k = 0; k < SP_NSTATES; k++)
         if (!isfinite(ev->dx[k])) {
             set_msg(msg, "the derivative of leg[%d].%s is not finite", k / 5 + 1,
@@ -574,4 +571,16 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
             return SP_DOMAIN;
         }
     return SP_OK;
+}
+
+SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
+                  const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
+                  SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg) {
+    return eval(P, IP, G, M, in, x, cache, ev, msg, 1);
+}
+
+SP_Status sp_eval_rhs(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
+                      const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
+                      SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg) {
+    return eval(P, IP, G, M, in, x, cache, ev, msg, 0);
 }

@@ -81,7 +81,7 @@ def load_params(md_path=None, **overrides):
         name, typ = v["name"], v.get("type")
         if typ == "Real":
             params[name] = float(v["start"])
-        elif typ == "Integer":
+        elif typ in ("Integer", "Enumeration"):  # Enumeration: cs.method (the FMU's CS solver)
             params[name] = _as_int(name, v["start"])
             limits[name] = (int(v["min"]) if "min" in v else None,
                             int(v["max"]) if "max" in v else None)

@@ -52,7 +52,7 @@ def random_pose(rng):
 def test_params_are_the_xml_defaults():
     root = ET.parse(MD).getroot()
     # Real parameters parse with float(), Integer ones (frictionModel) with int()
-    conv = {"Real": float, "Integer": int}
+    conv = {"Real": float, "Integer": int, "Enumeration": int}
     xml = {sv.get("name"): conv[next(iter(sv)).tag](next(iter(sv)).get("start"))
            for sv in root.iter("ScalarVariable") if sv.get("causality") == "parameter"}
     p = ref.load_params()
