@@ -232,6 +232,15 @@ void sp_integrator_free(SP_Integrator *I) {
 
 void sp_integrator_stats(const SP_Integrator *I, SP_IntStats *s) { *s = I->stats; }
 
+/* ARKODE's failures of the model function: -200 (the model cannot be evaluated) */
+static int ark_flag(const SP_Integrator *I, int flag) {
+    if (flag < 0 && I->rhs_status != SP_OK &&
+        (flag == ARK_RHSFUNC_FAIL || flag == ARK_FIRST_RHSFUNC_ERR || flag == ARK_REPTD_RHSFUNC_ERR ||
+         flag == ARK_UNREC_RHSFUNC_ERR || flag == ARK_RTFUNC_FAIL))
+        return -200;
+    return flag;
+}
+
 /* One integration run of a method from (t, y) towards t1, stopping at the first root:
  * returns the SUNDIALS flag (< 0: failure; a root: 2; t1 reached: otherwise) and the time
  * reached; *nst counts the internal steps, *h_last the step size the method proposes next. */
@@ -249,6 +258,10 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, d
             CVodeSetMaxNumSteps(I->cvode, budget) != CV_SUCCESS)
             return -101;
         flag = CVode(I->cvode, t1, I->y, &tr, CV_NORMAL);
+        if (flag < 0 && I->rhs_status != SP_OK &&
+            (flag == CV_RHSFUNC_FAIL || flag == CV_FIRST_RHSFUNC_ERR || flag == CV_REPTD_RHSFUNC_ERR ||
+             flag == CV_UNREC_RHSFUNC_ERR || flag == CV_RTFUNC_FAIL))
+            flag = -200;
         long nl = 0, nje = 0;
         CVodeGetNumSteps(I->cvode, &n);
         CVodeGetNumLinSolvSetups(I->cvode, &nl);
@@ -263,7 +276,7 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, d
             ERKStepSetInitStep(I->erk, h0) != ARK_SUCCESS || ERKStepSetMaxStep(I->erk, hmax) != ARK_SUCCESS ||
             ERKStepSetStopTime(I->erk, t1) != ARK_SUCCESS || ERKStepSetMaxNumSteps(I->erk, budget) != ARK_SUCCESS)
             return -101;
-        flag = ERKStepEvolve(I->erk, t1, I->y, &tr, ARK_NORMAL);
+        flag = ark_flag(I, ERKStepEvolve(I->erk, t1, I->y, &tr, ARK_NORMAL));
         ERKStepGetNumSteps(I->erk, &n);
         ERKStepGetCurrentStep(I->erk, &hl);
         flag = flag == ARK_ROOT_RETURN ? 2 : flag;
@@ -274,7 +287,7 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, d
             ARKStepSetInitStep(I->ark, h0) != ARK_SUCCESS || ARKStepSetMaxStep(I->ark, hmax) != ARK_SUCCESS ||
             ARKStepSetStopTime(I->ark, t1) != ARK_SUCCESS || ARKStepSetMaxNumSteps(I->ark, budget) != ARK_SUCCESS)
             return -101;
-        flag = ARKStepEvolve(I->ark, t1, I->y, &tr, ARK_NORMAL);
+        flag = ark_flag(I, ARKStepEvolve(I->ark, t1, I->y, &tr, ARK_NORMAL));
         long nl = 0;
         ARKStepGetNumSteps(I->ark, &n);
         ARKStepGetNumLinSolvSetups(I->ark, &nl);
@@ -367,6 +380,14 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             st = SP_DOMAIN;
             break;
         }
+        if (flag == -200) {
+            /* the model cannot be evaluated even with the method's smallest steps: the trajectory
+             * has left the model's domain (docs/model.md 11), which no smaller step cures */
+            snprintf(msg->text, sizeof msg->text, "the model cannot be evaluated beyond t = %.9g s: %.200s", tret,
+                     I->rhs_msg.text);
+            st = SP_END;
+            break;
+        }
         if (flag < 0) {
             if (used >= budget)
                 snprintf(msg->text, sizeof msg->text,
@@ -383,6 +404,14 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         }
         memcpy(x, NV_DATA_S(I->y), SP_NSTATES * sizeof(double));
         t = (flag == 2) ? tret : t1;
+        if (flag == 2 && sp_domain_indicator(m->P, x) <= SP_DOMAIN_END_TOL) {
+            /* z_dom reached 0: the end of the model's domain (docs/model.md 7.3, 11) */
+            SP_Msg reason;
+            sp_domain_reason(m->P, x, &reason);
+            snprintf(msg->text, sizeof msg->text, "at t = %.9g s, %.280s", t, reason.text);
+            st = SP_END;
+            break;
+        }
         if (flag == 2) {
             if (++*n_events > SP_MAX_EVENTS_PER_STEP) {
                 snprintf(msg->text, sizeof msg->text,

@@ -90,7 +90,10 @@ void sp_integrator_stats(const SP_Integrator *I, SP_IntStats *s);
  * at (x, modes, inputs) with the current FK warm start (saves one evaluation). On failure x,
  * the modes, the FK warm start and the carry are those of t0 again, and msg says why.
  * *n_events counts the roots handled; *at_rest is set when the step took the at-rest shortcut
- * (x, the modes and the FK warm start are then unchanged, bit for bit). */
+ * (x and the modes are then unchanged, bit for bit). SP_END: the trajectory reached the end of
+ * the model's domain (the domain indicator reached 0, or the model could not be evaluated even
+ * with the smallest steps), which no smaller communication step cures; any other failure may be
+ * cured by a smaller step. */
 SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp,
                        const SP_MethodParams *mp, SP_Carry *c, const SP_Eval *ev0,
                        double x[SP_NSTATES], double t0, double t1, int *n_events, int *at_rest,

@@ -167,11 +167,12 @@ def test_old_format_version_is_refused_with_the_versions_named(fmu_path):
     a = CSInstance(fmu_path)
     a.initialize()
     blob = bytearray(a.fmu.serializeFMUstate(s := a.fmu.getFMUstate()))
-    assert struct.unpack_from("<I", blob, 4)[0] == 2
-    struct.pack_into("<I", blob, 4, 1)   # a version-1 buffer (the format before issue 9)
-    with pytest.raises(FMICallException):
-        a.fmu.deSerializeFMUstate(bytes(blob))
-    assert any("version 1 is not supported" in m and "writes 2" in m for m in a.texts()), a.texts()
+    assert struct.unpack_from("<I", blob, 4)[0] == 3
+    for old in (1, 2):  # the formats before issue 9 (2: with valveModel, no integrator carry)
+        struct.pack_into("<I", blob, 4, old)
+        with pytest.raises(FMICallException):
+            a.fmu.deSerializeFMUstate(bytes(blob))
+        assert any(f"version {old} is not supported" in m and "writes 3" in m for m in a.texts()), a.texts()
     a.fmu.freeFMUstate(s)
     a.free()
 
