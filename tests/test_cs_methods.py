@@ -11,17 +11,19 @@ import cs_accuracy as ca
 from harness import INPUT_NAMES, CSInstance, FMICallException
 from stewartpneumatic import simulate_held
 from test_fmu_vs_reference_hybrid import _compare_events, fmu_events
-from test_stick_slip import _params, _ramp, analytic_breakaway
+from test_stick_slip import PAPER_VALVE, _params, _ramp, analytic_breakaway
 
 METHODS = list(ca.METHODS)
 
-# Today's BDF (cs.method = bdf, the CVODE integrator this FMU had before issue 9) at the default
-# cs.rtol = cs.atol = 1e-6: largest position error over the run against cs.method = bdf at
-# 1e-10. Measured on the code before issue 9 (`python tests/cs_accuracy.py <fmu>`), and
-# reproduced by cs.method = bdf since (the method is unchanged). Every method must be at least
-# this close. (The closed loop amplifies BDF's error: its low-order restart at every 1 ms step
-# makes the step-to-step error correlated, and the PID integrates it.)
-BDF_BASELINE = {"default": 1.638e-4, "reversal": 1.580e-5, "end_stop": 7.946e-6}
+# Today's BDF (the CVODE integrator this FMU had before issue 9, kept as cs.method = bdf) at the
+# default cs.rtol = cs.atol = 1e-6: largest position error over the run against the same build's
+# CVODE at 1e-10. Measured on main at c11a82e (physical valve, before the CS methods) with
+# `python tests/cs_accuracy.py <that FMU>`: default scenario (first 2 s) 8.452e-6 m, reversal
+# 1.462e-5 m, end stop 7.774e-6 m. (On the paper's valve, before issue 8: 1.638e-4, 1.580e-5,
+# 7.946e-6 m.) cs.method = bdf reproduces them within 10 % (measured 8.106e-6, 1.489e-5,
+# 7.774e-6 m: the closed-form platform accelerations change the right-hand side at rounding
+# level). Every method must be at least this close.
+BDF_BASELINE = {"default": 8.452e-6, "reversal": 1.462e-5, "end_stop": 7.774e-6}
 
 _refs = {}
 
@@ -76,10 +78,10 @@ def test_every_method_converges_to_model_exchange(fmu_path):
         assert err < 1e-7, (m, err)
 
 
-def _cs_run(fmu_path, method, t, U, rtol=1e-6, params=None):
+def _cs_run(fmu_path, method, t, U, rtol=1e-6, params=None, int_params=None):
     inst = CSInstance(fmu_path, logging_on=True)
     inst.initialize(params={"cs.rtol": rtol, "cs.atol": rtol, **(params or {})},
-                    int_params={"cs.method": ca.METHODS[method]})
+                    int_params={"cs.method": ca.METHODS[method], **(int_params or {})})
     x0 = inst.get("leg[1].x_pos")[0]
     for k in range(len(t) - 1):
         inst.set_named(dict(zip(INPUT_NAMES, U[k])))
@@ -91,11 +93,13 @@ def _cs_run(fmu_path, method, t, U, rtol=1e-6, params=None):
 @pytest.mark.parametrize("method", METHODS)
 def test_breakaway_time_for_every_method(fmu_path, method):
     """The valve ramp of test_stick_slip: one breakaway, within 1e-8 s of the analytic time (the
-    log prints 9 significant digits, ~1e-9 s). While every piston is stuck p_d grows linearly
-    within a step, which every method integrates exactly, so the root is located to rounding."""
+    log prints 9 significant digits, ~1e-9 s), with the paper's valve (valveModel = 1) that the
+    analytic staircase assumes. While every piston is stuck p_d then grows linearly within a
+    step, which every method integrates exactly, so the root is located to rounding even at
+    the default cs.rtol 1e-6."""
     P = _params(fmu_path)
     t, U = _ramp()
-    ev, x0 = _cs_run(fmu_path, method, t, U)
+    ev, x0 = _cs_run(fmu_path, method, t, U, int_params=PAPER_VALVE)
     assert [e[1:] for e in ev] == [(1, "breakaway")], ev
     want = analytic_breakaway(P, x0, t, U[:, 0])
     assert abs(ev[0][0] - want) < 1e-8, (ev[0][0], want)
@@ -181,8 +185,8 @@ def test_old_format_version_is_refused_with_the_versions_named(fmu_path):
 def test_at_rest_shortcut_is_exact(fmu_path, method):
     """10 s at rest (u = 0 from the equilibrium): the states stay within 1e-12 m of the
     equilibrium; then valve 1 at 2 V for 0.3 s gives the same trajectory, to 1e-9 m, as the
-    same command given at t = 0 without the rest phase (the model is autonomous, so the rest
-    phase must not leave any trace)."""
+    same command given to an instance that starts at that time (fmi2SetupExperiment) without
+    the rest phase: the model is autonomous, so the rest must not leave any trace."""
     names = [f"leg[{i}].{q}" for i in range(1, 7) for q in ("x_pos", "d")]
     a = CSInstance(fmu_path)
     a.initialize(int_params={"cs.method": ca.METHODS[method]})
@@ -190,7 +194,11 @@ def test_at_rest_shortcut_is_exact(fmu_path, method):
     _steps(a, 10000)
     assert np.max(np.abs(a.get(*names) - x0)) <= 1e-12
     b = CSInstance(fmu_path)
-    b.initialize(int_params={"cs.method": ca.METHODS[method]})
+    b.fmu.setupExperiment(startTime=a.time)  # the same communication points as a from now on
+    b.fmu.setInteger([b.vr["cs.method"]], [ca.METHODS[method]])
+    b.fmu.enterInitializationMode()
+    b.fmu.exitInitializationMode()
+    b.time = a.time
     ra, rb = [], []
     for inst, rows in ((a, ra), (b, rb)):
         inst.set_named({"u[1]": 2.0})
