@@ -6,7 +6,8 @@
  *   smooth:   the moving case with the smooth friction model (frictionModel = 1, no friction
  *             events; stiff at v = 0);
  *   endstop:  all valves at -3 V for 0.6 s, then closed for 0.6 s, from the equilibrium again
- *             every 1.2 s (pistons run into their lower end stops, bounce and stick).
+ *             every 1.2 s (pistons run into their lower end stops, bounce and stick);
+ *   stiff:    the smooth case with v_eps = 1e-5 m/s (100x stiffer at v = 0), where auto pays.
  * For each: mean, median, 99.9th percentile and largest single-step wall time, and the work per
  * step from the integrator's counters (right-hand-side evaluations including those of
  * difference-quotient Jacobians, root-function evaluations, Jacobian evaluations, internal steps,
@@ -30,7 +31,7 @@
 int sp_glue_cs_stats(fmi2Component c, SP_IntStats *s); /* fmi2_glue.c, linked statically */
 
 static const char *const METHODS[] = {"auto", "explicit", "implicit", "bdf"};
-static const char *const SCENARIOS[] = {"moving", "rest", "smooth", "endstop"};
+static const char *const SCENARIOS[] = {"moving", "rest", "smooth", "endstop", "stiff"};
 
 static int cmp(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b;
@@ -40,11 +41,13 @@ static int cmp(const void *a, const void *b) {
 static int run(int method, int scenario, long n) {
     fmi2CallbackFunctions cb = {logger, NULL, NULL, NULL, NULL};
     fmi2Component c = fmi2Instantiate("bench", fmi2CoSimulation, SP_MODEL_GUID, "", &cb, fmi2False, fmi2False);
-    const fmi2ValueReference method_vr = 353, friction_vr = 341;
+    const fmi2ValueReference method_vr = 353, friction_vr = 341, v_eps_vr = 328;
     fmi2Integer mv = method + 1, fm = 1;
+    const fmi2Real v_eps_stiff = 1e-5;
     if (!c || fmi2SetupExperiment(c, fmi2False, 0, 0, fmi2False, 0) != fmi2OK ||
         fmi2SetInteger(c, &method_vr, 1, &mv) != fmi2OK ||
-        (scenario == 2 && fmi2SetInteger(c, &friction_vr, 1, &fm) != fmi2OK) ||
+        ((scenario == 2 || scenario == 4) && fmi2SetInteger(c, &friction_vr, 1, &fm) != fmi2OK) ||
+        (scenario == 4 && fmi2SetReal(c, &v_eps_vr, 1, &v_eps_stiff) != fmi2OK) ||
         fmi2EnterInitializationMode(c) != fmi2OK || fmi2ExitInitializationMode(c) != fmi2OK) {
         fprintf(stderr, "initialisation failed\n");
         return 1;
@@ -67,7 +70,7 @@ static int run(int method, int scenario, long n) {
             t = 0;
         }
         double t_start = now();
-        if (scenario == 0 || scenario == 2) {
+        if (scenario == 0 || scenario == 2 || scenario == 4) {
             double u[6];
             for (int i = 0; i < 6; i++) u[i] = 1.5 * sin(2 * 3.14159265358979 * 3.0 * t + i * 1.0471975512);
             fmi2SetReal(c, u_vr, 6, u);
@@ -113,7 +116,7 @@ int main(int argc, char **argv) {
     long n = argc > 1 ? atol(argv[1]) : 5000;
     const char *methods = argc > 2 ? argv[2] : NULL, *scenarios = argc > 3 ? argv[3] : NULL;
     if (n < 1) n = 1;
-    for (int s = 0; s < 4; s++)
+    for (int s = 0; s < 5; s++)
         for (int m = 0; m < 4; m++)
             if (listed(scenarios, SCENARIOS[s]) && listed(methods, METHODS[m]) && run(m, s, n)) return 1;
     return 0;

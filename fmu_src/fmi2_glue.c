@@ -666,6 +666,8 @@ static void fields(Bytes *b, State *st, int dir) {
     F64(st->carry.h_next);
     I32(st->carry.active);
     I32(st->carry.hold);
+    I32(st->carry.expl_rhs);
+    I32(st->carry.backoff);
     I32(st->carry.jac_valid);
     int jac_age = (int)st->carry.jac_age;
     I32(jac_age);
@@ -761,7 +763,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (!(st.cs_method >= SP_CS_METHOD_MIN && st.cs_method <= SP_CS_METHOD_MAX) ||
         !(st.carry.active == 0 || st.carry.active == SP_CS_EXPLICIT || st.carry.active == SP_CS_IMPLICIT) ||
         !(st.carry.jac_valid == 0 || st.carry.jac_valid == 1) || !(st.carry.h_next >= 0 && isfinite(st.carry.h_next)) ||
-        st.carry.hold < 0 || st.carry.jac_age < 0)
+        st.carry.hold < 0 || st.carry.jac_age < 0 || st.carry.expl_rhs < 0 || st.carry.backoff < 0 ||
+        st.carry.backoff > 62)
         return fail(S, fmi2Error, fn, "serialized state has an invalid Co-Simulation method or integrator carry");
     for (int k = 0; st.carry.jac_valid && k < SP_NSTATES * SP_NSTATES; k++)
         if (!isfinite(st.carry.J[k])) return fail(S, fmi2Error, fn, "serialized state has a non-finite cached Jacobian");

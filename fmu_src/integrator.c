@@ -32,12 +32,16 @@
  * change is a millionth of what the solver itself may get wrong in one step. */
 #define SP_REST_FRAC 1e-6
 
-/* auto: an explicit communication step that needs more right-hand-side evaluations than
- * SP_AUTO_MAX_RHS is taken as stiffness-bound (the explicit method's step is held by
- * stability, not accuracy: a 1 ms step at the default parameters needs 4..30); the next
- * SP_AUTO_HOLD communication steps are implicit, then explicit is tried again. */
+/* auto: an explicit communication step that needs more model evaluations than
+ * SP_AUTO_MAX_RHS << backoff is taken as stiffness-bound (its step held by stability, not
+ * accuracy: a 1 ms step at the default parameters needs 4..30), and the next step is implicit.
+ * The implicit method stays for SP_AUTO_HOLD communication steps, then explicit is tried again
+ * (backoff = 0), unless an implicit step costs as many evaluations as the explicit step that
+ * caused the switch: then implicit does not pay, explicit comes back at once and the threshold
+ * doubles (backoff + 1, at most SP_AUTO_MAX_BACKOFF), so that the two do not alternate. */
 #define SP_AUTO_MAX_RHS 60
 #define SP_AUTO_HOLD 50
+#define SP_AUTO_MAX_BACKOFF 6
 
 struct SP_Integrator {
     SUNContext ctx;
@@ -355,7 +359,8 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
     }
     /* the carry of t0, restored on failure (J only if it was replaced: J_backup) */
     const double h_next0 = c->h_next;
-    const int active0 = c->active, hold0 = c->hold, jac_valid0 = c->jac_valid;
+    const int active0 = c->active, hold0 = c->hold, jac_valid0 = c->jac_valid, expl_rhs0 = c->expl_rhs,
+              backoff0 = c->backoff;
     const long jac_age0 = c->jac_age;
     const SP_Modes jac_modes0 = c->jac_modes;
 
@@ -436,6 +441,8 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         c->h_next = h_next0;
         c->active = active0;
         c->hold = hold0;
+        c->expl_rhs = expl_rhs0;
+        c->backoff = backoff0;
         c->jac_valid = jac_valid0;
         c->jac_age = jac_age0;
         c->jac_modes = jac_modes0;
@@ -446,13 +453,19 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
     c->h_next = method == SP_CS_BDF ? 0.0 : h_last;
     if (mp->method == SP_CS_AUTO) {
         long n_rhs = I->stats.rhs - rhs_before;
-        if (method == SP_CS_EXPLICIT && n_rhs > SP_AUTO_MAX_RHS) {
+        if (method == SP_CS_EXPLICIT && n_rhs > ((long)SP_AUTO_MAX_RHS << c->backoff)) {
             c->active = SP_CS_IMPLICIT;
             c->hold = SP_AUTO_HOLD;
+            c->expl_rhs = n_rhs > 1000000 ? 1000000 : (int)n_rhs;
             c->h_next = 0.0;
             I->stats.switches_to_implicit++;
             if (m->on_switch) m->on_switch(m->ctx, t1, SP_CS_IMPLICIT, n_rhs);
-        } else if (method == SP_CS_IMPLICIT && --c->hold <= 0) {
+        } else if (method == SP_CS_IMPLICIT && (n_rhs >= c->expl_rhs || --c->hold <= 0)) {
+            if (n_rhs >= c->expl_rhs) {
+                if (c->backoff < SP_AUTO_MAX_BACKOFF) c->backoff++;
+            } else {
+                c->backoff = 0;
+            }
             c->active = SP_CS_EXPLICIT;
             c->hold = 0;
             c->h_next = 0.0;

@@ -50,6 +50,8 @@ typedef struct {
                        last communication step (0: none; the first step is then the whole step) */
     int active;     /* auto: the method of the next step (SP_CS_EXPLICIT or SP_CS_IMPLICIT) */
     int hold;       /* auto, implicit active: communication steps before explicit is tried again */
+    int expl_rhs;   /* auto: model evaluations of the explicit step that caused the switch */
+    int backoff;    /* auto: the switch threshold is SP_AUTO_MAX_RHS << backoff (0..SP_AUTO_MAX_BACKOFF) */
     int jac_valid;  /* J is a Jacobian of the right-hand side in the modes jac_modes */
     long jac_age;   /* internal implicit steps taken since J was computed */
     SP_Modes jac_modes;

@@ -45,7 +45,10 @@ def test_c_unit_tests_clean_under_asan_ubsan(asan_build, prog, min_checks):
 
 @pytest.mark.parametrize("prog,args,needle", [
     ("bench_derivatives", ["3000"], "ns per call (3000 calls"),     # ME glue
-    ("bench_dostep", ["300"], "us per step (300 steps"),            # CS glue + embedded CVODE
+    # CS glue + every integrator (cs.method) with events and end stops; auto's switches and
+    # the implicit method's carried Jacobian in the stiff case
+    ("bench_dostep", ["300", "all", "moving,rest,endstop"], "us per step (300 steps"),
+    ("bench_dostep", ["100", "auto,implicit", "stiff"], "us per step (100 steps"),
 ])
 def test_fmi_glue_clean_under_asan_ubsan(asan_build, prog, args, needle):
     r = _run([asan_build / prog, *args], ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
@@ -57,7 +60,8 @@ def test_fmi_glue_clean_under_asan_ubsan(asan_build, prog, args, needle):
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
 @pytest.mark.parametrize("prog,args", [("test_physics", []), ("test_fmi_glue", []), ("bench_derivatives", ["500"]),
-                                       ("bench_dostep", ["50"])])
+                                       ("bench_dostep", ["50", "all", "moving,rest"]),
+                                       ("bench_dostep", ["30", "auto", "stiff"])])
 def test_clean_under_valgrind(fmu_path, prog, args):
     exe = ROOT / "build" / "release" / prog
     r = _run(["valgrind", "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect",

@@ -50,8 +50,8 @@ def test_every_method_is_at_least_as_accurate_as_todays_bdf(fmu_path, scenario):
     # bdf is today's integrator: it reproduces the baseline (to 10 %: the figure is rounded and
     # the reference is itself within ~1e-9 m), so the baseline is current
     assert errs["bdf"] == pytest.approx(BDF_BASELINE[scenario], rel=0.1), errs
-    for m, e in errs.items():
-        assert e <= BDF_BASELINE[scenario], (m, errs)
+    for m in ("auto", "explicit", "implicit"):  # measured 20..60x closer (README)
+        assert errs[m] <= BDF_BASELINE[scenario], (m, errs)
 
 
 def test_every_method_converges_to_model_exchange(fmu_path):
@@ -131,7 +131,9 @@ def _moving(t):
     return [1.5 * np.sin(2 * np.pi * 3.0 * t + i * np.pi / 3) for i in range(6)]
 
 
-# auto switches to implicit with the smooth friction model (stiff at v = 0) while the pistons move
+# auto switches between explicit and implicit with the smooth friction model made stiff at
+# v = 0 (v_eps = 1e-5 m/s: measured 21 switches in 0.4 s of the moving case, auto 0.48 s of
+# CPU against explicit 1.5 s and implicit 0.39 s)
 ROLLBACK_CASES = [(m, 2) for m in METHODS] + [("auto", 1)]
 
 
@@ -143,7 +145,8 @@ def test_rollback_and_serialization_are_bit_for_bit(fmu_path, method, friction):
     the smooth friction model the window contains switches of method (logged under logEvents)."""
     out = ca.POS + ["leg[1].x_pos_dot", "leg[1].p_d"]
     a = CSInstance(fmu_path, "a", logging_on=True)
-    a.initialize(int_params={"cs.method": ca.METHODS[method], "frictionModel": friction})
+    a.initialize(params={"v_eps": 1e-5} if friction == 1 else None,
+                 int_params={"cs.method": ca.METHODS[method], "frictionModel": friction})
     _steps(a, 150, _moving)
     s = a.fmu.getFMUstate()
     blob = a.fmu.serializeFMUstate(s)

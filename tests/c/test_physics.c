@@ -310,6 +310,47 @@ static void test_stick_slip(SP_Params P, SP_Inputs in) {
           "end stop force not applied with the flag");
 }
 
+/* sp_indicators (root finding, no kinematics) and sp_eval_rhs (integrators, no joint angles)
+ * give exactly what sp_eval gives, at random states near the equilibrium in random modes, for
+ * both friction models and both valves. */
+static void test_indicators_and_rhs_eval(SP_Params P, SP_Inputs in) {
+    SP_Geometry G;
+    SP_FKCache cache = {{0}, 0, 0};
+    SP_Msg msg;
+    double x0[SP_NSTATES];
+    sp_geometry(&P, &G);
+    CHECK(sp_initial_state(&P, &G, &in, x0, &cache, &msg) == SP_OK, "%s", msg.text);
+    const SP_IntParams IPS[4] = {{SP_FRICTION_SMOOTH, SP_VALVE_PAPER}, {SP_FRICTION_STICK_SLIP, SP_VALVE_PAPER},
+                                 {SP_FRICTION_SMOOTH, SP_VALVE_PHYSICAL}, {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL}};
+    for (int trial = 0; trial < 200; trial++) {
+        const SP_IntParams *IP = &IPS[trial % 4];
+        double x[SP_NSTATES];
+        SP_Modes M;
+        for (int i = 0; i < SP_NLEGS; i++) {
+            M.slip[i] = (int)urand(0, 3) - 1;
+            M.lower[i] = urand(0, 1) < 0.2;
+            M.upper[i] = urand(0, 1) < 0.2;
+            in.u[i] = urand(-3, 3);
+        }
+        for (int k = 0; k < SP_NSTATES; k++) {
+            double scale = (k % 5 == SP_K_P_D) ? 1e4 : (k % 5 == SP_K_X_POS_DOT || k % 5 == SP_K_D_DOT) ? 0.05 : 1e-3;
+            x[k] = x0[k] + urand(-scale, scale);
+        }
+        SP_FKCache c1 = cache, c2 = cache;
+        SP_Eval e1, e2;
+        double z[SP_NEVENTS];
+        SP_Status s1 = sp_eval(&P, IP, &G, &M, &in, x, &c1, &e1, &msg);
+        SP_Status s2 = sp_eval_rhs(&P, IP, &G, &M, &in, x, &c2, &e2, &msg);
+        sp_indicators(&P, IP, &M, x, z);
+        CHECK(s1 == SP_OK && s2 == SP_OK, "trial %d: eval %d / %d: %s", trial, s1, s2, msg.text);
+        CHECK(memcmp(z, e1.z, sizeof z) == 0, "trial %d: sp_indicators differs from sp_eval's z", trial);
+        CHECK(memcmp(e1.dx, e2.dx, sizeof e1.dx) == 0 && memcmp(e1.z, e2.z, sizeof e1.z) == 0 &&
+                  memcmp(e1.out.pose, e2.out.pose, sizeof e1.out.pose) == 0 &&
+                  memcmp(e1.out.F, e2.out.F, sizeof e1.out.F) == 0,
+              "trial %d: sp_eval_rhs differs from sp_eval", trial);
+    }
+}
+
 int main(void) {
     SP_Params P;
     SP_Inputs in;
@@ -336,5 +377,6 @@ int main(void) {
     test_pneumatics_eq61(P, in);
     test_domain(P, in);
     test_stick_slip(P, in);
+    test_indicators_and_rhs_eval(P, in);
     return check_summary();
 }
