@@ -190,11 +190,12 @@ def test_domain_end_terminates_cleanly_at_the_last_good_point(fmu_path):
 
 def test_retryable_failure_keeps_terminated_false(fmu_path):
     """A failure that a smaller step can cure is not the end of the simulation: with cs.h_max
-    forcing CVODE into more internal steps than it may take (mxstep) over one long step, the
-    step is discarded with terminated false, and the same interval in smaller steps succeeds."""
+    forcing the integrator into more internal steps than it may take (mxstep) over one long
+    step, the step is discarded with terminated false, and the same interval in smaller steps
+    succeeds. (A valve is open: at rest the step would be skipped by the at-rest shortcut.)"""
     a = CSInstance(fmu_path)
     a.initialize()
-    a.set_named({"cs.h_max": 1e-7})
+    a.set_named({"cs.h_max": 1e-7, "u[1]": 0.5})
     with pytest.raises(FMICallException) as e:
         a.step(0.05)
     assert e.value.status == DISCARD
