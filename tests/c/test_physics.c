@@ -349,6 +349,7 @@ static void test_indicators_and_rhs_eval(SP_Params P, SP_Inputs in) {
                   memcmp(e1.out.F, e2.out.F, sizeof e1.out.F) == 0,
               "trial %d: sp_eval_rhs differs from sp_eval", trial);
     }
+}
 
 /* The ISO 6358 orifice and the 5/3 valve (docs/model.md 8.1-8.2). */
 static void test_valve(const SP_Params *P) {
