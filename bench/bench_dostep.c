@@ -8,7 +8,9 @@
  *   endstop:  all valves at -3 V for 0.6 s, then closed for 0.6 s, from the equilibrium again
  *             every 1.2 s (pistons run into their lower end stops, bounce and stick);
  *   stiff:    the smooth case with v_eps = 1e-5 m/s (100x stiffer at v = 0), where auto pays.
- * For each: mean, median, 99.9th percentile and largest single-step wall time, and the work per
+ * For each: mean, median, 99.9th percentile and largest single-step wall time, the mean CPU time
+ * of the thread (which leaves out the time a loaded machine makes it wait for a core, not the
+ * slowdown of sharing caches and cores), and the work per
  * step from the integrator's counters (right-hand-side evaluations including those of
  * difference-quotient Jacobians, root-function evaluations, Jacobian evaluations, internal steps,
  * at-rest shortcuts).
@@ -32,6 +34,13 @@ int sp_glue_cs_stats(fmi2Component c, SP_IntStats *s); /* fmi2_glue.c, linked st
 
 static const char *const METHODS[] = {"auto", "explicit", "implicit", "bdf"};
 static const char *const SCENARIOS[] = {"moving", "rest", "smooth", "endstop", "stiff"};
+
+/* CPU time of this thread: excludes the time the thread waits for a core (a shared machine) */
+static double cpu_now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
 
 static int cmp(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b;
@@ -58,7 +67,7 @@ static int run(int method, int scenario, long n) {
     if (!dt) return 1;
     SP_IntStats s0, s1;
     sp_glue_cs_stats(c, &s0);
-    double total = 0;
+    double total = 0, cpu0 = cpu_now();
     for (long k = 0; k < n; k++) {
         /* endstop: the 1.2 s run from the equilibrium again every 1200 steps (a second push
          * from the stop would drive a chamber pressure to zero with this valve model); untimed */
@@ -88,14 +97,16 @@ static int run(int method, int scenario, long n) {
         total += dt[k];
         t += h;
     }
+    double total_cpu = cpu_now() - cpu0; /* two CPU-clock reads per run: a system call each */
     sp_glue_cs_stats(c, &s1);
     qsort(dt, (size_t)n, sizeof(double), cmp);
-    double med = dt[n / 2], p999 = dt[(long)floor(0.999 * (n - 1))], mx = dt[n - 1];
-    printf("%-8s %-8s  %7.1f us per step (%ld steps = %g s simulated; pose.z %.6f m)  median %6.1f  "
-           "p99.9 %7.1f  max %7.1f us | per step: rhs %5.1f  roots %5.1f  jac %5.2f  steps %5.2f  "
-           "rest %4.2f  switches %ld/%ld\n",
-           SCENARIOS[scenario], METHODS[method], 1e6 * total / n, n, n * h, z, 1e6 * med, 1e6 * p999,
-           1e6 * mx, (double)(s1.rhs - s0.rhs) / n, (double)(s1.roots - s0.roots) / n,
+    long k999 = (long)floor(0.999 * (n - 1));
+    printf("%-8s %-8s  %7.1f us per step (%ld steps = %g s simulated; pose.z %.6f m)  wall: median %6.1f  "
+           "p99.9 %7.1f  max %7.1f us | CPU mean %6.1f us | per step: "
+           "rhs %5.1f  roots %5.1f  jac %5.2f  steps %5.2f  rest %4.2f  switches %ld/%ld\n",
+           SCENARIOS[scenario], METHODS[method], 1e6 * total / n, n, n * h, z, 1e6 * dt[n / 2], 1e6 * dt[k999],
+           1e6 * dt[n - 1], 1e6 * total_cpu / n,
+           (double)(s1.rhs - s0.rhs) / n, (double)(s1.roots - s0.roots) / n,
            (double)(s1.jacs - s0.jacs) / n, (double)(s1.steps - s0.steps) / n,
            (double)(s1.rest_shortcuts - s0.rest_shortcuts) / n, s1.switches_to_implicit - s0.switches_to_implicit,
            s1.switches_to_explicit - s0.switches_to_explicit);
