@@ -368,6 +368,7 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
     if (method == SP_CS_AUTO) method = c->active == SP_CS_IMPLICIT ? SP_CS_IMPLICIT : SP_CS_EXPLICIT;
     long budget = mp->max_steps > 0 ? mp->max_steps : SP_DEFAULT_MAX_STEPS, used = 0;
     long rhs_before = I->stats.rhs;
+    int run = method; /* the method integrating now (explicit falls back to bdf, above) */
     double t = t0, h_last = 0.0;
     double h0 = (c->h_next > 0 && c->h_next < t1 - t0) ? c->h_next : t1 - t0;
     SP_Status st = SP_OK;
@@ -376,8 +377,20 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         double tret = t;
         long nst = 0;
         if (h0 > t1 - t) h0 = t1 - t;
-        int flag = run_method(I, method, sp, t, t1, h0, budget - used, &tret, &nst, &h_last);
+        int flag = run_method(I, run, sp, t, t1, h0, budget - used, &tret, &nst, &h_last);
         used += nst;
+        if (flag == -200 && run == SP_CS_EXPLICIT && tret >= t && tret < t1) {
+            /* ERKStep cannot retry a step whose stage left the model's domain (a trial stage
+             * beyond a chamber pressure's end, say): CVODE redoes the rest of this communication
+             * step from the last good point (ERKStep returns it), with its own step-size recovery
+             * and the end-of-domain handling below */
+            memcpy(x, NV_DATA_S(I->y), SP_NSTATES * sizeof(double));
+            t = tret;
+            run = SP_CS_BDF;
+            I->rhs_status = SP_OK;
+            I->sun_msg[0] = '\0';
+            continue;
+        }
         if (flag == -100 || flag == -101) {
             snprintf(msg->text, sizeof msg->text, "%s: %.260s",
                      flag == -100 ? "could not set up the integrator" : "the integrator rejected the solver settings",
@@ -450,7 +463,7 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         return st;
     }
     /* carried to the next communication step */
-    c->h_next = method == SP_CS_BDF ? 0.0 : h_last;
+    c->h_next = run == SP_CS_BDF ? 0.0 : h_last;
     if (mp->method == SP_CS_AUTO) {
         long n_rhs = I->stats.rhs - rhs_before;
         if (method == SP_CS_EXPLICIT && n_rhs > ((long)SP_AUTO_MAX_RHS << c->backoff)) {
