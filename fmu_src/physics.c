@@ -342,8 +342,8 @@ void sp_domain_reason(const SP_Params *P, const double x[SP_NSTATES], SP_Msg *ms
     double stroke = P->d_max - P->d_min;
     if (which == 0)
         set_msg(msg,
-                "end of the model's domain: leg %d chamber pressure %s fell to %.4g Pa (1 %% of p_atm; "
-                "p_d = %.6g Pa). The load on this leg (about A_pn p_d = %.5g N) exceeds what the "
+                "end of the model's domain: leg %d chamber pressure %s fell to %.4g Pa (p_floor = 0.01 "
+                "p_atm; p_d = %.6g Pa). The load on this leg (about A_pn p_d = %.5g N) exceeds what the "
                 "chambers can carry: the valve holds |F| <= A_pn (p_s - p_atm) = %.5g N, the closed "
                 "chambers |F| < 2 A_pn p_m = %.5g N (docs/model.md 8.4). Reduce the payload or the "
                 "external wrench, or raise p_s, p_m or A_pn",
@@ -603,9 +603,14 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
                xpd = stuck ? 0.0 : x[SP_IDX(i, SP_K_X_POS_DOT)];
         double p_p = P->p_m + p_d / 2, p_n = P->p_m - p_d / 2;
         double v_p = P->V_0p + P->A_pn * xp, v_n = P->V_0n + P->A_pn * (stroke - xp);
-        if (!(p_p > 0 && p_n > 0)) {
-            set_msg(msg, "leg %d: chamber pressure %s = %.6g Pa is not positive (p_d = %.6g Pa)",
-                    i + 1, p_p > 0 ? "p_n" : "p_p", p_p > 0 ? p_n : p_p, p_d);
+        /* The domain ends where a chamber pressure reaches p_floor > 0 (z_dom, docs/model.md 11);
+         * between there and -p_atm the equations are evaluated as their continuous extension
+         * (the orifice sees a non-positive chamber as choked inflow), so that a solver's trial
+         * step that overshoots the event is not refused. Beyond -p_atm: refused. */
+        if (!(p_p > -P->p_atm && p_n > -P->p_atm)) {
+            set_msg(msg, "leg %d: chamber pressure %s = %.6g Pa is far beyond the end of the model's "
+                    "domain (p_d = %.6g Pa; the domain ends at p_floor = 0.01 p_atm)",
+                    i + 1, p_p > -P->p_atm ? "p_n" : "p_p", p_p > -P->p_atm ? p_n : p_p, p_d);
             return SP_DOMAIN;
         }
         if (!(v_p > 0 && v_n > 0)) {
