@@ -379,13 +379,11 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         if (h0 > t1 - t) h0 = t1 - t;
         int flag = run_method(I, run, sp, t, t1, h0, budget - used, &tret, &nst, &h_last);
         used += nst;
-        if (flag == -200 && run == SP_CS_EXPLICIT && tret >= t && tret < t1) {
-            /* ERKStep cannot retry a step whose stage left the model's domain (a trial stage
-             * beyond a chamber pressure's end, say): CVODE redoes the rest of this communication
-             * step from the last good point (ERKStep returns it), with its own step-size recovery
-             * and the end-of-domain handling below */
-            memcpy(x, NV_DATA_S(I->y), SP_NSTATES * sizeof(double));
-            t = tret;
+        if (flag == -200 && run == SP_CS_EXPLICIT) {
+            /* ERKStep cannot retry a step whose stage left the model's domain (a trial stage far
+             * into a stiff end stop, say): CVODE redoes this stretch from its start (t, x: the
+             * communication point or the last event), with its own step-size recovery and the
+             * end-of-domain handling below */
             run = SP_CS_BDF;
             I->rhs_status = SP_OK;
             I->sun_msg[0] = '\0';
