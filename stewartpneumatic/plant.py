@@ -21,15 +21,26 @@ INPUT_NAMES = ([f"u[{i}]" for i in range(1, 7)] + [f"F_ext[{k}]" for k in (1, 2,
                + [f"M_ext[{k}]" for k in (1, 2, 3)])
 
 
+def fmu_error_text(messages, n=3):
+    """'; FMU: <the last n messages logged with status warning or worse>' (or '')."""
+    bad = [m[2] for m in messages if m[0] >= 1][-n:]
+    return ("; FMU: " + " | ".join(bad)) if bad else ""
+
+
 class _Instance:
-    """Unzips the FMU, reads its model description and collects the logger's messages."""
+    """Unzips the FMU (or uses an already unzipped FMU directory, left in place on close), reads
+    its model description and collects the logger's messages."""
 
     def _open(self, fmu_path):
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
-        self._dir = tempfile.mkdtemp(prefix="sp_plant_")
-        extract(str(fmu_path), self._dir)
+        self._owns_dir = not Path(fmu_path).is_dir()
+        if self._owns_dir:
+            self._dir = tempfile.mkdtemp(prefix="sp_plant_")
+            extract(str(fmu_path), self._dir)
+        else:
+            self._dir = str(fmu_path)
         self.md = read_model_description(self._dir)
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.vr = {n: v.valueReference for n, v in self.vars.items()}
@@ -68,9 +79,18 @@ class _Instance:
             pass
         # Only the instance: fmpy's freeLibrary passes the 64-bit dlopen handle through an untyped
         # ctypes call, which can unload the library under other live instances.
-        self.fmu.fmi2FreeInstance(self.fmu.component)
+        if getattr(self.fmu, "component", None):
+            self.fmu.fmi2FreeInstance(self.fmu.component)
+            self.fmu.component = None
         self.solver = None
-        shutil.rmtree(self._dir, ignore_errors=True)
+        if self._owns_dir:
+            shutil.rmtree(self._dir, ignore_errors=True)
+
+    def _init_failed(self, exc):
+        """Free what was made and raise with the FMU's own messages (why it refused)."""
+        text = f"initialisation failed: {exc}{fmu_error_text(self.messages)}"
+        self.close()
+        raise RuntimeError(text) from exc
 
     def __enter__(self):
         return self
@@ -96,14 +116,17 @@ class Plant(_Instance):
                                  modelIdentifier=self.md.modelExchange.modelIdentifier,
                                  instanceName=instance_name)
         f.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
-        f.setupExperiment(startTime=0.0)
-        self._set_start(start_values or {})
-        f.enterInitializationMode()
-        if inputs0:
-            self.set(inputs0)
-        f.exitInitializationMode()
-        self.n_events = 0
-        self._event_update()
+        try:
+            f.setupExperiment(startTime=0.0)
+            self._set_start(start_values or {})
+            f.enterInitializationMode()
+            if inputs0:
+                self.set(inputs0)
+            f.exitInitializationMode()
+            self.n_events = 0
+            self._event_update()
+        except Exception as exc:
+            self._init_failed(exc)
         f.enterContinuousTimeMode()
         self.time = 0.0
         self.solver = CVodeSolver(nx=self.md.numberOfContinuousStates, nz=self.md.numberOfEventIndicators,
@@ -187,12 +210,15 @@ class CSPlant(_Instance):
                                  modelIdentifier=self.md.coSimulation.modelIdentifier,
                                  instanceName=instance_name)
         f.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
-        f.setupExperiment(startTime=0.0)
-        self._set_start({"cs.rtol": rtol, "cs.atol": rtol, **(start_values or {})})
-        f.enterInitializationMode()
-        if inputs0:
-            self.set(inputs0)
-        f.exitInitializationMode()
+        try:
+            f.setupExperiment(startTime=0.0)
+            self._set_start({"cs.rtol": rtol, "cs.atol": rtol, **(start_values or {})})
+            f.enterInitializationMode()
+            if inputs0:
+                self.set(inputs0)
+            f.exitInitializationMode()
+        except Exception as exc:
+            self._init_failed(exc)
         self.time = 0.0
 
     def set(self, values: dict):
