@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Default scenario: closed-loop heave + roll tracking of the Stewart platform FMU from fmpy.
 
-    .venv/bin/python examples/default_scenario.py [--duration 5] [--out-dir results] [--no-plot]
+    .venv/bin/python examples/default_scenario.py [--duration 5] [--out-dir results] [--no-plot] [--animation gif|mp4|none]
 
 Reference trajectory about pose0 (0.5 Hz, faded in smoothly over the first 0.5 s so that the
 platform starts at rest):
@@ -34,7 +34,8 @@ cs.atol = 1e-6) locating the stick-slip events inside each step (stewartpneumati
 (stewartpneumatic.Plant: re-initialised at every sample, an exact zero-order hold, and at every
 state event).
 
-Writes <out-dir>/default_scenario.csv and .png and prints RMS/peak tracking errors of z [mm] and
+Writes <out-dir>/default_scenario.csv, .png and the 3-D animation .gif (stewartpneumatic.animate;
+--animation mp4 with ffmpeg) with a still at t = 1 s, and prints RMS/peak tracking errors of z [mm] and
 roll [deg] (evaluated after the fade-in), the peak valve voltage and the wall time.
 """
 import argparse
@@ -104,28 +105,44 @@ def plot_results(rec, u_max, path):
     plt.close(fig)
 
 
+ANIMATION_OUTPUTS = [f"leg[{i}].{q}" for q in ("x_pos", "p_p", "p_n") for i in range(1, N_LEGS + 1)]
+
+
 def run(duration=5.0, out_dir=DEFAULT_OUT_DIR, plot=True, *, gains=None, fmu_path=FMU_PATH,
-        rtol=RTOL, verbose=False, interface="cs"):
-    """Run the default scenario; write <out_dir>/default_scenario.csv (and .png if plot).
+        rtol=RTOL, verbose=False, interface="cs", animation=None):
+    """Run the default scenario; write <out_dir>/default_scenario.csv (and .png if plot, and
+    the 3-D animation default_scenario.gif (.mp4 with ffmpeg) with a still at t = 1 s if
+    animation, by default = plot; stewartpneumatic.animate).
     Returns a dict of metrics (errors after the fade-in, t >= 0.5 s) plus 'wall_time_s',
-    'csv', 'png', 'gains', 'warnings' (messages the FMU logged) and 'result' (the recorded
-    structured array, row k = sample t_k = k * 1 ms, columns as in the CSV)."""
+    'csv', 'png', 'animation', 'gains', 'warnings' (messages the FMU logged) and 'result' (the
+    recorded structured array, row k = sample t_k = k * 1 ms, columns as in the CSV, and with
+    animation the pistons' positions and chamber pressures)."""
     out_dir = Path(out_dir)
+    animation = plot if animation is None else animation
     t0 = _time.perf_counter()
-    rec, messages, u_max = simulate_closed_loop(duration, gains, fmu_path, rtol, interface)
+    r = run_closed_loop(duration, gains, fmu_path, rtol, interface, stop_on_failure=False,
+                        extra_outputs=ANIMATION_OUTPUTS if animation else ())
+    rec, messages, u_max = r.rec, r.messages, r.u_max
     wall = _time.perf_counter() - t0
     res = metrics(rec, u_max, t_from=min(T_FADE, duration))
     res["wall_time_s"] = wall
     res["duration_s"] = float(duration)
     res["interface"] = interface
     csv_path = out_dir / "default_scenario.csv"
-    write_csv(rec, csv_path)
+    write_csv(rec[csv_columns()], csv_path)
     res["csv"] = str(csv_path)
     res["png"] = None
     if plot:
         png = out_dir / "default_scenario.png"
         plot_results(rec, u_max, png)
         res["png"] = str(png)
+    res["animation"] = None
+    if animation:
+        from stewartpneumatic.animate import animate
+        a = animate(rec, out_dir / f"default_scenario.{animation if animation in ('gif', 'mp4') else 'gif'}",
+                    fps=15, stills=(1.0,), fmu=fmu_path, title="default scenario: heave + roll, PID at 1 kHz")
+        res["animation"] = str(a["path"])
+        res["stills"] = [str(p) for p in a["stills"]]
     res["gains"] = asdict(gains or Gains())
     res["warnings"] = [m[2] for m in messages if m[0] != 0]
     res["messages"] = messages
@@ -148,7 +165,8 @@ def summary(res):
         f"  peak valve voltage {res['peak_u_V']:.2f} V (u_max {res['u_max_V']:g} V, "
         f"saturated {100 * res['saturated_fraction']:.1f} % of samples)",
         f"  wall time {res['wall_time_s']:.2f} s",
-        f"  wrote {res['csv']}" + (f" and {res['png']}" if res["png"] else ""),
+        f"  wrote {res['csv']}" + (f" and {res['png']}" if res["png"] else "")
+        + (f" and {res['animation']}" if res.get("animation") else ""),
     ]
     for w in res["warnings"]:
         lines.append(f"  FMU warning: {w}")
@@ -159,7 +177,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=5.0, help="simulated time [s] (default 5)")
     ap.add_argument("--out-dir", type=Path, default=DEFAULT_OUT_DIR)
-    ap.add_argument("--no-plot", action="store_true")
+    ap.add_argument("--no-plot", action="store_true", help="no plot and no animation")
+    ap.add_argument("--animation", choices=("gif", "mp4", "none"), default="gif",
+                    help="the 3-D animation's format (mp4 needs ffmpeg; default gif)")
     ap.add_argument("--fmu", type=Path, default=FMU_PATH)
     ap.add_argument("--interface", choices=("cs", "me"), default="cs",
                     help="cs: Co-Simulation, 1 ms fmi2DoStep (default); me: Model Exchange with fmpy's CVODE")
@@ -167,7 +187,8 @@ def main(argv=None):
         ap.add_argument(f"--{f}", type=float, default=v, help=f"controller parameter {f} (default {v:g}, see class Gains)")
     a = ap.parse_args(argv)
     gains = Gains(**{f: getattr(a, f) for f in asdict(Gains())})
-    res = run(a.duration, a.out_dir, not a.no_plot, gains=gains, fmu_path=a.fmu, interface=a.interface)
+    res = run(a.duration, a.out_dir, not a.no_plot, gains=gains, fmu_path=a.fmu, interface=a.interface,
+              animation=False if a.no_plot or a.animation == "none" else a.animation)
     print(summary(res))
     return res
 

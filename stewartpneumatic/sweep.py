@@ -375,7 +375,11 @@ def worker_fmu_dir(sha256):
     return get_worker().plugins[f"stewartpneumatic-fmu-{sha256[:16]}"].directory
 
 
-def _task(run_id, values, study_dict, sha256, scenario_fn=None):
+def _task(run_id, values, study_dict, sha256, scenario_blob=None):
+    scenario_fn = None
+    if scenario_blob is not None:
+        import cloudpickle
+        scenario_fn = cloudpickle.loads(scenario_blob)
     row, traj = run_variant(run_id, values, study_dict, worker_fmu_dir(sha256), scenario_fn)
     from distributed import get_worker
     row["worker"] = get_worker().address
@@ -414,12 +418,15 @@ def run_study(study, fmu=FMU_PATH, *, scheduler=None, client=None, n_workers=Non
     core) is started and stopped here.  progress: a tqdm bar with an ETA."""
     import pandas as pd
     study = study if isinstance(study, Study) else Study.from_dict(study)
-    scenario_fn = None
+    scenario_fn = scenario_blob = None
     if study.scenario not in SCENARIOS:
         mod, scenario_fn = _load_callable(study.scenario)
         if not serial:
-            import cloudpickle      # workers may not have the user's module: ship it by value
+            # the workers (and the scheduler) may not have the user's module: ship the callable
+            # by value, as bytes that only the task unpickles
+            import cloudpickle
             cloudpickle.register_pickle_by_value(mod)
+            scenario_blob = cloudpickle.dumps(scenario_fn)
     fmu_bytes = Path(fmu).read_bytes()
     info = fmu_info(fmu_bytes)
     variants = study.variants()
@@ -459,7 +466,7 @@ def run_study(study, fmu=FMU_PATH, *, scheduler=None, client=None, n_workers=Non
             sdict = study.to_dict()
             token = hashlib.sha1(f"{time.time_ns()}-{os.getpid()}".encode()).hexdigest()[:8]
             futures = client.map(_task, ids, records, study_dict=sdict, sha256=plugin.sha256,
-                                 scenario_fn=scenario_fn, pure=False,
+                                 scenario_blob=scenario_blob, pure=False,
                                  key=[f"{study.name}-{token}-run-{i}" for i in ids])
             fut_id = {f.key: rid for f, rid in zip(futures, ids)}
             rec_of = dict(zip(ids, records))
@@ -467,13 +474,13 @@ def run_study(study, fmu=FMU_PATH, *, scheduler=None, client=None, n_workers=Non
                 rid = fut_id[f.key]
                 if f.status == "finished":
                     row, traj = f.result()
-                else:          # the worker died (e.g. a crash inside the FMU): a result too
+                else:   # the task failed outside the run (e.g. its worker died in the FMU): a result too
                     try:
                         exc = f.exception()
                     except Exception as e:      # cancelled
                         exc = e
                     row = {"run_id": int(rid), **rec_of[rid], **dict.fromkeys(METRICS, float("nan")),
-                           "status": "worker_error", "ended_early": True, "end_time_s": 0.0,
+                           "status": "task_error", "ended_early": True, "end_time_s": 0.0,
                            "reason": f"{type(exc).__name__}: {exc}", "worker": ""}
                     traj = None
                 rows.append(row)

@@ -1,0 +1,86 @@
+"""stewartpneumatic.animate: the 3-D animation written from a short results file.
+
+The results file is a pure heave (z rising 0.56 -> 0.72 m in 1 s, the other pose coordinates at
+0, the rod forces a ramp), written as CSV like examples/default_scenario.py writes its results.
+The test reads the GIF back: the frame count, and the platform (the only green in the picture)
+where the pose puts it: its pixel centroid is the projection of the platform's centre through
+the figure's own 3-D projection, and it moves up the picture as z rises.
+"""
+import numpy as np
+import pytest
+from PIL import Image, ImageSequence
+
+from stewartpneumatic import animate as an
+from stewartpneumatic.closed_loop import POSE_NAMES
+
+DURATION, FPS = 1.0, 10
+
+
+def _heave_results(path):
+    import pandas as pd
+    t = np.arange(0, DURATION + 1e-9, 1e-3)
+    df = pd.DataFrame({"time": t})
+    for n in POSE_NAMES:
+        df[f"pose.{n}"] = 0.0
+    df["pose.z"] = 0.56 + 0.16 * t / DURATION
+    for i in range(1, 7):
+        df[f"leg[{i}].F"] = 80.0 + 40.0 * t * (-1) ** i
+    df.to_csv(path, index=False)
+    return df
+
+
+def _green_centroid(frame):
+    rgb = np.asarray(frame.convert("RGB")).astype(int)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    mask = (g > 110) & (r < 70) & (b < 70)       # PLATFORM_RGB = (0, 158, 0); nothing else is green
+    rows, cols = np.nonzero(mask)
+    return mask.sum(), cols.mean(), rows.mean()
+
+
+@pytest.fixture(scope="module")
+def heave_gif(tmp_path_factory, fmu_path):
+    d = tmp_path_factory.mktemp("anim")
+    df = _heave_results(d / "heave.csv")
+    res = an.animate(d / "heave.csv", d / "heave.gif", fps=FPS, stills=(0.5,), fmu=fmu_path, log=None)
+    return res, df
+
+
+def test_file_and_frame_count(heave_gif):
+    res, _ = heave_gif
+    assert res["path"].exists() and res["path"].suffix == ".gif"
+    n_expected = int(DURATION * FPS) + 1          # t = 0, 0.1, ..., 1.0
+    assert res["frames"] == n_expected
+    with Image.open(res["path"]) as im:
+        assert im.n_frames == n_expected          # every frame differs (the time stamp), none merged
+    assert np.allclose(res["frame_times"], np.arange(n_expected) / FPS, atol=1e-9)
+    assert len(res["stills"]) == 1 and res["stills"][0].exists()
+
+
+def test_platform_drawn_where_the_pose_puts_it(heave_gif, fmu_path):
+    res, df = heave_gif
+    par = an.default_geometry(fmu_path)
+    with Image.open(res["path"]) as im:
+        frames = [f.copy() for f in ImageSequence.Iterator(im)]
+    anim = an.Animator(df, par)      # the same figure size, dpi and camera as the written frames
+    try:
+        cents = []
+        for k, frame in zip((0, len(frames) - 1), (frames[0], frames[-1])):
+            n, cx, cy = _green_centroid(frame)
+            assert n > 500                                   # the platform is visible
+            j = anim.frame_indices(FPS)[k]
+            anim.draw(j)
+            ex, ey = anim.project(anim.scene.at(anim.pose[j])["centre"])
+            # the pixel centroid of the projected hexagon vs the projection of its centre: equal
+            # up to the perspective foreshortening and the GIF's pixel grid (measured < 2 px)
+            assert abs(cx - ex) < 4 and abs(cy - ey) < 4, (k, cx, cy, ex, ey)
+            cents.append(cy)
+    finally:
+        anim.close()
+    # 160 mm of heave moves the platform up the picture (rows count from the top)
+    assert cents[0] - cents[1] > 20
+
+
+def test_dp_colouring_needs_pressures(heave_gif, fmu_path, tmp_path):
+    _, df = heave_gif
+    with pytest.raises(ValueError, match="p_p"):
+        an.animate(df, tmp_path / "x.gif", color="dp", fmu=fmu_path, log=None)
