@@ -35,7 +35,7 @@ cs.atol = 1e-6) locating the stick-slip events inside each step (stewartpneumati
 state event).
 
 Writes <out-dir>/default_scenario.csv, .png and the 3-D animation .gif (stewartpneumatic.animate;
---animation mp4 with ffmpeg) with a still at t = 1 s, and prints RMS/peak tracking errors of z [mm] and
+--animation mp4 with ffmpeg) with a still at t = 1.5 s, and prints RMS/peak tracking errors of z [mm] and
 roll [deg] (evaluated after the fade-in), the peak valve voltage and the wall time.
 """
 import argparse
@@ -111,7 +111,7 @@ ANIMATION_OUTPUTS = [f"leg[{i}].{q}" for q in ("x_pos", "p_p", "p_n") for i in r
 def run(duration=5.0, out_dir=DEFAULT_OUT_DIR, plot=True, *, gains=None, fmu_path=FMU_PATH,
         rtol=RTOL, verbose=False, interface="cs", animation=None):
     """Run the default scenario; write <out_dir>/default_scenario.csv (and .png if plot, and
-    the 3-D animation default_scenario.gif (.mp4 with ffmpeg) with a still at t = 1 s if
+    the 3-D animation default_scenario.gif (.mp4 with ffmpeg) with a still at t = 1.5 s if
     animation, by default = plot; stewartpneumatic.animate).
     Returns a dict of metrics (errors after the fade-in, t >= 0.5 s) plus 'wall_time_s',
     'csv', 'png', 'animation', 'gains', 'warnings' (messages the FMU logged) and 'result' (the
@@ -140,7 +140,7 @@ def run(duration=5.0, out_dir=DEFAULT_OUT_DIR, plot=True, *, gains=None, fmu_pat
     if animation:
         from stewartpneumatic.animate import animate
         a = animate(rec, out_dir / f"default_scenario.{animation if animation in ('gif', 'mp4') else 'gif'}",
-                    fps=15, stills=(1.0,), fmu=fmu_path, title="default scenario: heave + roll, PID at 1 kHz")
+                    fps=15, stills=(1.5,), fmu=fmu_path, title="default scenario: heave + roll, PID at 1 kHz")
         res["animation"] = str(a["path"])
         res["stills"] = [str(p) for p in a["stills"]]
     res["gains"] = asdict(gains or Gains())

@@ -124,7 +124,8 @@ class Animator:
         ax.set_xlim(-r, r)
         ax.set_ylim(-r, r)
         ax.set_zlim(0.0, max(zmax, par["d_max"]))
-        ax.set_box_aspect((2 * r, 2 * r, max(zmax, par["d_max"])))
+        ax.set_box_aspect((2 * r, 2 * r, max(zmax, par["d_max"])), zoom=0.95)
+        self.fig.subplots_adjust(left=0.0, right=0.9, bottom=0.0, top=1.0)
         ax.view_init(elev=elev, azim=azim)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
@@ -136,7 +137,7 @@ class Animator:
         self.cmap = matplotlib.colormaps["coolwarm"]
         if self.values is not None:
             sm = cm.ScalarMappable(norm=self.norm, cmap=self.cmap)
-            self.fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.1, label=self.value_label)
+            self.fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.12, label=self.value_label)
         g = self.scene.at(self.pose[0], None if self.x_pos is None else self.x_pos[0])
         self.barrels = [ax.plot(*np.stack([a[i], g["barrel_end"][i]]).T, lw=7, solid_capstyle="butt",
                                 color="0.6", zorder=2)[0] for i in range(N_LEGS)]

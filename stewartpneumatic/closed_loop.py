@@ -222,6 +222,34 @@ def _failure(exc, plant):
     return kind, f"{type(exc).__name__}: {exc}" + (fmu_error_text(plant.messages) if plant else "")
 
 
+def _reference_table(reference, pose0, a, b, n):
+    """q_ref, d_ref and d_ref_dot at t_k = k Ts, k < n (computed sample by sample as the loop
+    would; they do not depend on the plant).  Cached per process for the last few (reference,
+    pose0, geometry, n): the runs of a study that vary neither reuse them, bit for bit."""
+    key = (reference, pose0.tobytes(), a.tobytes(), b.tobytes(), n)
+    hit = _REF_CACHE.get(key)
+    if hit is None:
+        t_grid = np.arange(n) * TS
+        Q = np.empty((n, 6))
+        D = np.empty((n, N_LEGS))
+        Dd = np.empty((n, N_LEGS))
+        for k in range(n):
+            q_ref, q_ref_dot = reference(t_grid[k], pose0)
+            Q[k] = q_ref
+            D[k] = ik(a, b, q_ref)[0]
+            Dd[k] = leg_rates(a, b, q_ref, q_ref_dot)
+        hit = (Q, D, Dd)
+        for arr in hit:
+            arr.setflags(write=False)
+        if len(_REF_CACHE) >= 4:
+            _REF_CACHE.pop(next(iter(_REF_CACHE)))
+        _REF_CACHE[key] = hit
+    return hit
+
+
+_REF_CACHE = {}
+
+
 def run_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, interface="cs", *,
                     start_values=None, reference=None, extra_outputs=(), bool_outputs=(),
                     instance_name="default_scenario", stop_on_failure=True):
@@ -253,6 +281,7 @@ def run_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, inte
         names = out_names + extra_outputs
         u_names = [f"u[{i}]" for i in range(1, N_LEGS + 1)]
         t_grid = np.arange(n) * TS
+        Q_ref, D_ref, D_ref_dot = _reference_table(reference, pose0, a, b, n)
         y = plant.get(names)
         pid = LegPID(gains, u_max, TS, y[6:12])
         for k in range(n):
@@ -260,11 +289,8 @@ def run_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, inte
             if k > 0:
                 plant.advance(tk)
                 y = plant.get(names)
-            q_ref, q_ref_dot = reference(tk, pose0)
-            d_ref = ik(a, b, q_ref)[0]
-            d_ref_dot = leg_rates(a, b, q_ref, q_ref_dot)
-            u = pid.update(d_ref, d_ref_dot, y[6:12])
-            row = [[tk], q_ref, y[:6], d_ref, y[6:12], u, y[12:18], y[18:]]
+            u = pid.update(D_ref[k], D_ref_dot[k], y[6:12])
+            row = [[tk], Q_ref[k], y[:6], D_ref[k], y[6:12], u, y[12:18], y[18:]]
             if bool_outputs:
                 row.append(plant.get_bool(bool_outputs).astype(float))
             data[k] = np.concatenate(row)

@@ -278,7 +278,7 @@ def run_variant(run_id, values, study, fmu, scenario_fn=None):
     import pandas as pd
     study = study if isinstance(study, Study) else Study.from_dict(study)
     values = {k: (v.item() if hasattr(v, "item") else v) for k, v in values.items()}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     row = {"run_id": int(run_id), **values}
     rec, u_max, status, reason = None, float("nan"), STATUS_OK, ""
     try:
@@ -301,7 +301,7 @@ def run_variant(run_id, values, study, fmu, scenario_fn=None):
     end = float(rec["time"][-1]) if rec is not None and len(rec) else 0.0
     row.update({"status": status, "ended_early": status != STATUS_OK, "end_time_s": end,
                 "reason": reason, "eval_from_s": t_from, "u_max_V": u_max,
-                "wall_s": time.perf_counter() - t0})
+                "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0})
     traj = None
     if study.trajectories and rec is not None and len(rec):
         traj = pd.DataFrame.from_records(rec[::study.trajectory_every])
