@@ -219,7 +219,15 @@ def _failure(exc, plant):
         kind = "init_error"   # e.g. an invalid parameter: the FMU refuses to initialise
     else:
         kind = _FMI_STATUS.get(status, "terminated" if "termination" in str(exc) else "exception")
-    return kind, f"{type(exc).__name__}: {exc}" + (fmu_error_text(plant.messages) if plant else "")
+    extra = ""
+    if kind == "discard" and isinstance(plant, CSPlant):
+        try:   # a Co-Simulation FMU says whether the discard ends the simulation (FMI 2.0 4.2.3)
+            if plant.fmu.getBooleanStatus(3):        # fmi2Terminated
+                kind = "terminated"
+                extra = f" (fmi2Terminated; last successful time {plant.fmu.getRealStatus(2):.6g} s)"
+        except Exception:
+            pass
+    return kind, f"{type(exc).__name__}: {exc}{extra}" + (fmu_error_text(plant.messages) if plant else "")
 
 
 def _reference_table(reference, pose0, a, b, n):

@@ -63,21 +63,22 @@ def test_platform_drawn_where_the_pose_puts_it(heave_gif, fmu_path):
         frames = [f.copy() for f in ImageSequence.Iterator(im)]
     anim = an.Animator(df, par)      # the same figure size, dpi and camera as the written frames
     try:
-        cents = []
-        for k, frame in zip((0, len(frames) - 1), (frames[0], frames[-1])):
+        rows = []
+        for frame, j in zip(frames, anim.frame_indices(FPS)):
             n, cx, cy = _green_centroid(frame)
             assert n > 500                                   # the platform is visible
-            j = anim.frame_indices(FPS)[k]
             anim.draw(j)
             ex, ey = anim.project(anim.scene.at(anim.pose[j])["centre"])
             # the pixel centroid of the projected hexagon vs the projection of its centre: equal
-            # up to the perspective foreshortening and the GIF's pixel grid (measured < 2 px)
-            assert abs(cx - ex) < 4 and abs(cy - ey) < 4, (k, cx, cy, ex, ey)
-            cents.append(cy)
+            # up to the perspective foreshortening and the GIF's pixel grid (measured < 0.6 px)
+            assert abs(cx - ex) < 2 and abs(cy - ey) < 2, (j, cx, cy, ex, ey)
+            rows.append(cy)
     finally:
         anim.close()
-    # 160 mm of heave moves the platform up the picture (rows count from the top)
-    assert cents[0] - cents[1] > 20
+    # z rises in every frame, so the platform moves up the picture (rows count from the top):
+    # 160 mm of heave, measured 28 px at this size
+    assert np.all(np.diff(rows) < 0)
+    assert rows[0] - rows[-1] > 20
 
 
 def test_dp_colouring_needs_pressures(heave_gif, fmu_path, tmp_path):
