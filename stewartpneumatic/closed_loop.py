@@ -231,7 +231,7 @@ def _failure(exc, plant):
 
 
 def _reference_table(reference, pose0, a, b, n):
-    """q_ref, d_ref and d_ref_dot at t_k = k Ts, k < n (computed sample by sample as the loop
+    """q_ref, q_ref_dot, d_ref and d_ref_dot at t_k = k Ts, k < n (computed sample by sample as the loop
     would; they do not depend on the plant).  Cached per process for the last few (reference,
     pose0, geometry, n): the runs of a study that vary neither reuse them, bit for bit."""
     key = (reference, pose0.tobytes(), a.tobytes(), b.tobytes(), n)
@@ -239,14 +239,15 @@ def _reference_table(reference, pose0, a, b, n):
     if hit is None:
         t_grid = np.arange(n) * TS
         Q = np.empty((n, 6))
+        Qd = np.empty((n, 6))
         D = np.empty((n, N_LEGS))
         Dd = np.empty((n, N_LEGS))
         for k in range(n):
             q_ref, q_ref_dot = reference(t_grid[k], pose0)
-            Q[k] = q_ref
+            Q[k], Qd[k] = q_ref, q_ref_dot
             D[k] = ik(a, b, q_ref)[0]
             Dd[k] = leg_rates(a, b, q_ref, q_ref_dot)
-        hit = (Q, D, Dd)
+        hit = (Q, Qd, D, Dd)
         for arr in hit:
             arr.setflags(write=False)
         if len(_REF_CACHE) >= 4:
@@ -260,14 +261,19 @@ _REF_CACHE = {}
 
 def run_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, interface="cs", *,
                     start_values=None, reference=None, extra_outputs=(), bool_outputs=(),
-                    instance_name="default_scenario", stop_on_failure=True):
+                    instance_name="default_scenario", stop_on_failure=True, controller_fmu=None):
     """Run the closed loop (one controller sample per Ts, the voltage held on [t_k, t_k+1)).
 
     start_values: FMU parameters set before initialisation (a plant variant); reference:
     callable (t, pose0) -> (q_ref, q_ref_dot), default reference_pose; extra_outputs /
     bool_outputs: further FMU outputs recorded as columns (booleans as 0/1).  With
     stop_on_failure (default) a failing FMU call or an FMU that requests termination ends the run
-    and is returned as status/reason with the samples reached; otherwise it raises."""
+    and is returned as status/reason with the samples reached; otherwise it raises.
+
+    controller_fmu: drive dist/StewartController.fmu (the same algorithm in C, with `gains`) in
+    place of LegPID, stepped like a co-simulation master does (stewartpneumatic.system): both FMUs
+    step from the values at t_k, so u_k is the controller's output of sample k-1 (one sample of
+    computation delay; row k then holds that u_k)."""
     gains = gains or Gains()
     reference = reference or reference_pose
     cls = {"cs": CSPlant, "me": Plant}[interface]
@@ -278,10 +284,14 @@ def run_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, inte
     cols = csv_columns() + extra_outputs + bool_outputs
     n = int(round(duration / TS)) + 1
     data = np.full((n, len(cols)), np.nan)
-    plant, par, k_done = None, {}, 0
+    plant, ctl, par, k_done = None, None, {}, 0
     status, reason = "ok", ""
     try:
         plant = cls(fmu_path, start_values=start_values, rtol=rtol, instance_name=instance_name)
+        if controller_fmu is not None:
+            from dataclasses import asdict
+            from .system import ControllerFMU
+            ctl = ControllerFMU(controller_fmu, params=asdict(gains))
         par = dict(zip(_PAR_NAMES, (float(v) for v in plant.get(_PAR_NAMES))))
         u_max = par["u_max"]
         a, b = geometry(par)
@@ -289,7 +299,7 @@ def run_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, inte
         names = out_names + extra_outputs
         u_names = [f"u[{i}]" for i in range(1, N_LEGS + 1)]
         t_grid = np.arange(n) * TS
-        Q_ref, D_ref, D_ref_dot = _reference_table(reference, pose0, a, b, n)
+        Q_ref, Q_ref_dot, D_ref, D_ref_dot = _reference_table(reference, pose0, a, b, n)
         y = plant.get(names)
         pid = LegPID(gains, u_max, TS, y[6:12])
         for k in range(n):
@@ -297,7 +307,13 @@ def run_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, inte
             if k > 0:
                 plant.advance(tk)
                 y = plant.get(names)
-            u = pid.update(D_ref[k], D_ref_dot[k], y[6:12])
+                if ctl is not None:
+                    ctl.advance(tk)  # sample k-1, from the inputs set at t_k-1
+            if ctl is None:
+                u = pid.update(D_ref[k], D_ref_dot[k], y[6:12])
+            else:
+                u = ctl.u()
+                ctl.set_inputs(Q_ref[k], Q_ref_dot[k], y[6:12])
             row = [[tk], Q_ref[k], y[:6], D_ref[k], y[6:12], u, y[12:18], y[18:]]
             if bool_outputs:
                 row.append(plant.get_bool(bool_outputs).astype(float))
@@ -311,20 +327,25 @@ def run_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, inte
         status, reason = _failure(exc, plant)
         u_max = par.get("u_max", float("nan"))
     finally:
-        messages = list(plant.messages) if plant else []
+        messages = (list(plant.messages) if plant else []) + (list(ctl.messages) if ctl is not None else [])
         if plant:
             plant.close()
+        if ctl is not None:
+            ctl.close()
     rec = np.rec.fromarrays(data[:k_done].T, dtype=[(c, np.float64) for c in cols])
     end_time = float(rec["time"][-1]) if k_done else 0.0
     return ClosedLoopRun(rec, messages, u_max, par, status, reason, end_time,
                          extra_outputs + bool_outputs)
 
 
-def simulate_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, interface="cs"):
+def simulate_closed_loop(duration=5.0, gains=None, fmu_path=FMU_PATH, rtol=RTOL, interface="cs",
+                         controller_fmu=None):
     """Run the closed loop; returns (structured array with csv_columns(), FMU messages, u_max).
     Row k holds the sample at t_k = k Ts: reference, measured outputs, and the voltage u_k that
-    the controller computed from them and held on [t_k, t_k+1).  A failure raises."""
-    r = run_closed_loop(duration, gains, fmu_path, rtol, interface, stop_on_failure=False)
+    the controller computed from them and held on [t_k, t_k+1).  A failure raises.
+    controller_fmu: the controller FMU in place of LegPID (see run_closed_loop)."""
+    r = run_closed_loop(duration, gains, fmu_path, rtol, interface, stop_on_failure=False,
+                        controller_fmu=controller_fmu)
     return r.rec, r.messages, r.u_max
 
 
