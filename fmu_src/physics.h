@@ -169,8 +169,18 @@ void sp_domain_reason(const SP_Params *P, const double x[SP_NSTATES], SP_Msg *ms
  * p_m is not the mean of p_s and p_atm or a leg needs more than the valve can hold. */
 int sp_envelope_warning(const SP_Params *P, const SP_IntParams *IP, const double x[SP_NSTATES],
                         SP_Msg *msg);
+/* Event indicators (7.3) from the state and the modes alone, without kinematics: the values
+ * sp_eval writes into ev->z (root finding calls this, not sp_eval). */
+void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M,
+                   const double x[SP_NSTATES], double z[SP_NEVENTS]);
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                   const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                   SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
+/* sp_eval for integrators: the same dx, z, F_app and outputs bit for bit, except the joint
+ * angles ev->out.theta_A/theta_B, which are not computed (outputs only, no state depends on
+ * them; their acos calls are ~7 % of an evaluation). */
+SP_Status sp_eval_rhs(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
+                      const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
+                      SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
 
 #endif
