@@ -40,8 +40,15 @@ add_custom_command(
 add_custom_target(model_vars DEPENDS "${GEN_DIR}/model_vars.h")
 
 set(SP_WARNINGS -Wall -Wextra -Werror)
-if(SP_SANITIZE)
+option(SP_FUZZ "Build the libFuzzer harness tests/fuzz/fuzz_fmi.c (clang; ASan + UBSan; see tests/fuzz/run_fuzz.py)" OFF)
+if(SP_SANITIZE OR SP_FUZZ)
   set(SP_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+endif()
+if(SP_FUZZ)
+  # coverage feedback: full (with comparison tracing) for the glue, plain edge counters for the
+  # physics and the integrator, whose hot loops would otherwise triple the cost of an execution
+  set(SP_FUZZ_GLUE_FLAGS -fsanitize=fuzzer-no-link)
+  set(SP_FUZZ_PHYSICS_FLAGS -fsanitize-coverage=inline-8bit-counters,pc-table)
 endif()
 
 # SUNDIALS (Debian's libsundials-dev): CVODE for Co-Simulation, linked statically into the FMU.
@@ -55,7 +62,7 @@ endforeach()
 add_library(sp_physics STATIC physics.c linalg.c integrator.c)
 set_target_properties(sp_physics PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
 target_include_directories(sp_physics PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}" "${SUNDIALS_INCLUDE_DIR}")
-target_compile_options(sp_physics PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
+target_compile_options(sp_physics PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS} ${SP_FUZZ_PHYSICS_FLAGS})
 target_link_libraries(sp_physics PUBLIC ${SUNDIALS_LIBS} m ${SP_SAN_FLAGS})
 
 add_library(StewartPneumatic SHARED fmi2_glue.c)
@@ -98,4 +105,14 @@ if(SP_BUILD_TESTS)
   target_include_directories(bench_dostep PRIVATE "${GEN_DIR}" "${FMI_HEADERS_DIR}")
   target_compile_options(bench_dostep PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
   target_link_libraries(bench_dostep PRIVATE sp_physics)
+endif()
+
+if(SP_FUZZ)
+  # the FMI glue and the physics linked statically into the fuzz target
+  add_executable(fuzz_fmi "${CMAKE_CURRENT_SOURCE_DIR}/../tests/fuzz/fuzz_fmi.c" fmi2_glue.c)
+  add_dependencies(fuzz_fmi model_vars)
+  target_include_directories(fuzz_fmi PRIVATE "${GEN_DIR}" "${FMI_HEADERS_DIR}")
+  target_compile_options(fuzz_fmi PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS} ${SP_FUZZ_GLUE_FLAGS})
+  target_link_libraries(fuzz_fmi PRIVATE sp_physics)
+  target_link_options(fuzz_fmi PRIVATE -fsanitize=fuzzer)
 endif()

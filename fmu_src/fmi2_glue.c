@@ -27,6 +27,9 @@ typedef enum {
 #define MODE_ANY (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT | MODE_STEP | MODE_TERMINATED | MODE_ERROR)
 #define MODE_AFTER_INST (MODE_INIT | MODE_EVENT | MODE_CONT | MODE_STEP | MODE_TERMINATED | MODE_ERROR)
 #define MODE_SETTABLE (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT | MODE_STEP)
+/* the modes an instance of each interface can be in */
+#define MODES_ME (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT | MODE_TERMINATED)
+#define MODES_CS (MODE_INSTANTIATED | MODE_INIT | MODE_STEP | MODE_TERMINATED)
 
 enum { LOG_EVENTS, LOG_WARNING, LOG_DISCARD, LOG_ERROR, LOG_FATAL, LOG_ALL, LOG_NCAT };
 static const char *const LOG_NAMES[LOG_NCAT] = {"logEvents",      "logStatusWarning",
@@ -55,6 +58,7 @@ typedef struct {
 
     int joint_excursion[SP_NLEGS], stop_excursion[SP_NLEGS];
     SP_SolverParams solver; /* Co-Simulation: CVODE settings (tunable) */
+    int terminated; /* Co-Simulation: a step failed in a way no smaller step can cure */
 } State;
 
 typedef struct {
@@ -124,6 +128,34 @@ static fmi2Status fail(Instance *S, fmi2Status st, const char *fn, const char *f
     return st;
 }
 
+/* The checks of a value a user sets, shared by the setters and the validation of an FMU state:
+ * 0 if value may be the value of v, otherwise msg says why. */
+static int check_real_value(const SP_Var *v, double value, SP_Msg *msg) {
+    if (!isfinite(value)) {
+        snprintf(msg->text, sizeof msg->text, "value %g for %s is not finite; not applied", value, v->name);
+        return -1;
+    }
+    if (v->kind == SP_VK_SPARAM && (v->pos == offsetof(SP_SolverParams, h_max) ? !(value >= 0)
+                                                                                : !(value > 0 && value < 1))) {
+        snprintf(msg->text, sizeof msg->text, "invalid parameter %s: %g is out of range; not applied", v->name,
+                 value);
+        return -1;
+    }
+    return 0;
+}
+
+/* Continuous states, as fmi2SetContinuousStates accepts them: finite. */
+static int check_states(const double x[SP_NSTATES], SP_Msg *msg) {
+    static const char *const Q[5] = {"p_d", "x_pos", "x_pos_dot", "d", "d_dot"};
+    for (int k = 0; k < SP_NSTATES; k++)
+        if (!isfinite(x[k])) {
+            snprintf(msg->text, sizeof msg->text, "state leg[%d].%s = %g is not finite; not applied", k / 5 + 1,
+                     Q[k % 5], x[k]);
+            return -1;
+        }
+    return 0;
+}
+
 /* Every entry point starts here: a NULL instance or a call outside the allowed modes is refused
  * with fmi2Error, and the instance is left as it was. */
 #define BEGIN(fn, allowed)                                                                       \
@@ -150,6 +182,7 @@ static void set_start_values(Instance *S) {
     S->st.ev_valid = 0;
     memset(S->st.joint_excursion, 0, sizeof S->st.joint_excursion);
     memset(S->st.stop_excursion, 0, sizeof S->st.stop_excursion);
+    S->st.terminated = 0;
 }
 
 static const SP_Var *find_var(fmi2ValueReference vr) {
@@ -407,14 +440,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             return fail(S, fmi2Error, "fmi2SetReal",
                         "%s is a fixed parameter: it can only be set before initialization ends",
                         v->name);
-        if (!isfinite(value[k]))
-            return fail(S, fmi2Error, "fmi2SetReal", "value %g for %s is not finite; not applied",
-                        value[k], v->name);
-        if (v->kind == SP_VK_SPARAM && (v->pos == offsetof(SP_SolverParams, h_max)
-                                            ? !(value[k] >= 0)
-                                            : !(value[k] > 0 && value[k] < 1)))
-            return fail(S, fmi2Error, "fmi2SetReal", "invalid parameter %s: %g is out of range; not applied",
-                        v->name, value[k]);
+        SP_Msg msg;
+        if (check_real_value(v, value[k], &msg) != 0) return fail(S, fmi2Error, "fmi2SetReal", "%s", msg.text);
     }
     for (size_t k = 0; k < nvr; k++) {
         const SP_Var *v = find_var(vr[k]);
@@ -505,24 +532,91 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 /* ---- FMU state ---------------------------------------------------------------------------
- * fmi2GetFMUstate copies the whole State (it has no pointers). At a communication point the CS
- * solver holds nothing else (CVODE restarts from x at every fmi2DoStep), so a restored state
- * reproduces the following steps bit for bit. Serialization writes the fields one by one in an
- * explicit, versioned little-endian format:
- *   "SPFS" | u32 version | u32 length of the whole buffer | u32 n_params | u32 n_states
- *   | i32 fmuType | fields (below) | u32 FNV-1a checksum of everything before it          */
+ * fmi2GetFMUstate copies the whole State (it has no pointers) and records the interface it
+ * belongs to. At a communication point the CS solver holds nothing else (CVODE restarts from x
+ * at every fmi2DoStep), so a restored state reproduces the following steps bit for bit.
+ * Serialization writes the fields one by one in an explicit, versioned little-endian format:
+ *   "SPFS" | u32 version | u32 length of the whole buffer | i32 fmuType
+ *   | u32 sizes: Real parameters, Integer parameters, inputs, states, legs, solver parameters
+ *   | fields (below) | u32 FNV-1a checksum of everything before it
+ * A state, set or deserialized, is refused unless every field passes the checks a setter or
+ * initialisation applies to it (check_state): the checksum only guards against accidents. */
 
 #define FMUSTATE_MAGIC 0x53504653u /* "SPFS" */
-#define FMUSTATE_VERSION 1u
+#define FMUSTATE_VERSION 2u        /* 2: interface, sizes, fmi2Terminated; 1: without */
+#define FMUSTATE_HEADER 40u
 
 typedef struct {
     unsigned magic;
+    fmi2Type type;
     State st;
 } Snapshot;
+
+static const char *type_name(fmi2Type t) {
+    return t == fmi2CoSimulation ? "Co-Simulation" : t == fmi2ModelExchange ? "Model Exchange" : "unknown";
+}
 
 static Snapshot *as_snapshot(fmi2FMUstate p) {
     Snapshot *s = (Snapshot *)p;
     return (s && s->magic == FMUSTATE_MAGIC) ? s : NULL;
+}
+
+static int is_flag(int v) { return v == 0 || v == 1; }
+
+/* Is st a state that an instance of S's interface can be in? Every field is checked as if a
+ * user had set it: the setters' checks for the Real variables and the states, initialisation's
+ * parameter checks once initialisation is behind (or cached), and the domains of the discrete
+ * fields. Logs the first field that fails, under fn. */
+static fmi2Status check_state(Instance *S, const State *st, const char *fn) {
+    SP_Msg msg;
+    const int modes = S->type == fmi2CoSimulation ? MODES_CS : MODES_ME;
+    const int m = (int)st->mode;
+    if (!(m == MODE_INSTANTIATED || m == MODE_INIT || m == MODE_EVENT || m == MODE_CONT || m == MODE_STEP ||
+          m == MODE_TERMINATED) || !(m & modes))
+        return fail(S, fmi2Error, fn, "FMU state refused: mode word %d is not a mode of a %s instance", m,
+                    type_name(S->type));
+    if (!isfinite(st->time)) return fail(S, fmi2Error, fn, "FMU state refused: time %g is not finite", st->time);
+    for (size_t k = 0; k < SP_NUMBER_OF_VARIABLES; k++) {
+        const SP_Var *v = &SP_VARS[k];
+        const double *val = v->kind == SP_VK_PARAM    ? (const double *)((const char *)&st->P + v->pos)
+                            : v->kind == SP_VK_INPUT  ? (const double *)((const char *)&st->in + v->pos)
+                            : v->kind == SP_VK_SPARAM ? (const double *)((const char *)&st->solver + v->pos)
+                                                      : NULL;
+        if (val && check_real_value(v, *val, &msg) != 0)
+            return fail(S, fmi2Error, fn, "FMU state refused: %s", msg.text);
+    }
+    /* past initialisation the parameters passed fmi2ExitInitializationMode's checks (whatever the
+     * initialisation flag says); in initialization mode they did if the states were computed */
+    const int initialised = m != MODE_INSTANTIATED && m != MODE_INIT;
+    if ((initialised || st->init_valid) &&
+        (sp_check_params(&st->P, &msg) != SP_OK || sp_check_int_params(&st->IP, &msg) != SP_OK))
+        return fail(S, fmi2Error, fn, "FMU state refused: %s", msg.text);
+    if (!is_flag(st->init_valid) || (m == MODE_INSTANTIATED && st->init_valid) || (initialised && !st->init_valid))
+        return fail(S, fmi2Error, fn, "FMU state refused: initialisation flag %d does not fit mode %s",
+                    st->init_valid, mode_name(st->mode));
+    for (int i = 0; i < SP_NLEGS; i++) {
+        if (!(st->M.slip[i] >= -1 && st->M.slip[i] <= 1))
+            return fail(S, fmi2Error, fn, "FMU state refused: piston mode of leg %d is %d, not -1, 0 or +1", i + 1,
+                        st->M.slip[i]);
+        if (!is_flag(st->M.lower[i]) || !is_flag(st->M.upper[i]))
+            return fail(S, fmi2Error, fn, "FMU state refused: end-stop contact flags of leg %d are %d, %d, not 0 or 1",
+                        i + 1, st->M.lower[i], st->M.upper[i]);
+        if (!is_flag(st->joint_excursion[i]) || !is_flag(st->stop_excursion[i]))
+            return fail(S, fmi2Error, fn, "FMU state refused: warning flags of leg %d are %d, %d, not 0 or 1", i + 1,
+                        st->joint_excursion[i], st->stop_excursion[i]);
+    }
+    if (check_states(st->x, &msg) != 0) return fail(S, fmi2Error, fn, "FMU state refused: %s", msg.text);
+    if (!is_flag(st->fk.valid) || st->fk.tight != 0)
+        return fail(S, fmi2Error, fn, "FMU state refused: forward-kinematics warm-start flags %d, %d are invalid",
+                    st->fk.valid, st->fk.tight);
+    for (int k = 0; k < 6 && st->fk.valid; k++)
+        if (!isfinite(st->fk.pose[k]))
+            return fail(S, fmi2Error, fn, "FMU state refused: forward-kinematics warm start pose[%d] = %g is not finite",
+                        k, st->fk.pose[k]);
+    if (!is_flag(st->terminated) || (st->terminated && S->type != fmi2CoSimulation))
+        return fail(S, fmi2Error, fn, "FMU state refused: terminated flag %d is invalid for a %s instance",
+                    st->terminated, type_name(S->type));
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
@@ -531,6 +625,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     Snapshot *snap = *FMUstate ? as_snapshot(*FMUstate) : (Snapshot *)calloc(1, sizeof(Snapshot));
     if (!snap) return fail(S, fmi2Error, "fmi2GetFMUstate", "*FMUstate is neither NULL nor a state of this FMU");
     snap->magic = FMUSTATE_MAGIC;
+    snap->type = S->type;
     snap->st = S->st;
     *FMUstate = snap;
     return fmi2OK;
@@ -538,8 +633,13 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     BEGIN("fmi2SetFMUstate", MODE_ANY)
+    const char *fn = "fmi2SetFMUstate";
     Snapshot *snap = as_snapshot(FMUstate);
-    if (!snap) return fail(S, fmi2Error, "fmi2SetFMUstate", "not a state of this FMU");
+    if (!snap) return fail(S, fmi2Error, fn, "not a state of this FMU");
+    if (snap->type != S->type)
+        return fail(S, fmi2Error, fn, "FMU state refused: it is the state of a %s instance, this one is %s",
+                    type_name(snap->type), type_name(S->type));
+    if (check_state(S, &snap->st, fn) != fmi2OK) return fmi2Error;
     S->st = snap->st;
     return fmi2OK;
 }
@@ -599,7 +699,14 @@ static unsigned fnv1a(const unsigned char *p, size_t n) {
 }
 
 #define N_PARAM_DOUBLES (sizeof(SP_Params) / sizeof(double))
+#define N_INT_PARAMS (sizeof(SP_IntParams) / sizeof(int))
+#define N_INPUTS (sizeof(SP_Inputs) / sizeof(double))
 #define N_SOLVER_DOUBLES (sizeof(SP_SolverParams) / sizeof(double))
+/* the sizes in the header, in this order */
+static const unsigned SIZES[6] = {(unsigned)N_PARAM_DOUBLES, (unsigned)N_INT_PARAMS, (unsigned)N_INPUTS,
+                                  SP_NSTATES, SP_NLEGS, (unsigned)N_SOLVER_DOUBLES};
+static const char *const SIZE_NAMES[6] = {"Real parameters", "Integer parameters", "inputs",
+                                          "states", "legs", "solver parameters"};
 
 /* The fields, in format order; the same function writes (dir = 0) and reads (dir = 1). */
 static void fields(Bytes *b, State *st, int dir) {
@@ -611,9 +718,10 @@ static void fields(Bytes *b, State *st, int dir) {
     F64(st->time);
     double *pp = (double *)&st->P;
     for (size_t k = 0; k < N_PARAM_DOUBLES; k++) F64(pp[k]);
-    I32(st->IP.frictionModel);
+    int *pip = (int *)&st->IP;
+    for (size_t k = 0; k < N_INT_PARAMS; k++) I32(pip[k]);
     double *pi = (double *)&st->in;
-    for (size_t k = 0; k < sizeof(SP_Inputs) / sizeof(double); k++) F64(pi[k]);
+    for (size_t k = 0; k < N_INPUTS; k++) F64(pi[k]);
     for (int i = 0; i < SP_NLEGS; i++) {
         I32(st->M.slip[i]);
         I32(st->M.lower[i]);
@@ -627,20 +735,20 @@ static void fields(Bytes *b, State *st, int dir) {
     I32(st->init_valid);
     double *ps = (double *)&st->solver;
     for (size_t k = 0; k < N_SOLVER_DOUBLES; k++) F64(ps[k]);
+    I32(st->terminated);
 #undef F64
 #undef I32
 }
 
-static size_t serialize(const Instance *S, const State *st, unsigned char *buf, size_t cap) {
+static size_t serialize(fmi2Type type, const State *st, unsigned char *buf, size_t cap) {
     Bytes b = {buf, 0, cap, 0};
     State copy = *st;
     put_u32(&b, FMUSTATE_MAGIC);
     put_u32(&b, FMUSTATE_VERSION);
     size_t len_pos = b.pos;
     put_u32(&b, 0); /* length, patched below */
-    put_u32(&b, (unsigned)N_PARAM_DOUBLES);
-    put_u32(&b, SP_NSTATES);
-    put_i32(&b, (int)S->type);
+    put_i32(&b, (int)type);
+    for (int k = 0; k < 6; k++) put_u32(&b, SIZES[k]);
     fields(&b, &copy, 0);
     size_t total = b.pos + 4; /* + the checksum */
     if (buf && total <= cap) {
@@ -655,7 +763,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     BEGIN("fmi2SerializedFMUstateSize", MODE_ANY)
     Snapshot *snap = as_snapshot(FMUstate);
     if (!snap || !size) return fail(S, fmi2Error, "fmi2SerializedFMUstateSize", "not a state of this FMU");
-    *size = serialize(S, &snap->st, NULL, 0);
+    *size = serialize(snap->type, &snap->st, NULL, 0);
     return fmi2OK;
 }
 
@@ -663,11 +771,11 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     BEGIN("fmi2SerializeFMUstate", MODE_ANY)
     Snapshot *snap = as_snapshot(FMUstate);
     if (!snap || !serializedState) return fail(S, fmi2Error, "fmi2SerializeFMUstate", "not a state of this FMU");
-    size_t need = serialize(S, &snap->st, NULL, 0);
+    size_t need = serialize(snap->type, &snap->st, NULL, 0);
     if (size < need)
         return fail(S, fmi2Error, "fmi2SerializeFMUstate", "buffer of %u bytes is too small (%u needed)",
                     (unsigned)size, (unsigned)need);
-    serialize(S, &snap->st, (unsigned char *)serializedState, size);
+    serialize(snap->type, &snap->st, (unsigned char *)serializedState, size);
     return fmi2OK;
 }
 
@@ -676,14 +784,16 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     BEGIN("fmi2DeSerializeFMUstate", MODE_ANY)
     const char *fn = "fmi2DeSerializeFMUstate";
     if (!serializedState || !FMUstate) return fail(S, fmi2Error, fn, "NULL argument");
+    if (*FMUstate && !as_snapshot(*FMUstate))
+        return fail(S, fmi2Error, fn, "*FMUstate is neither NULL nor a state of this FMU");
     Bytes b = {(unsigned char *)serializedState, 0, size, 0};
-    if (size < 28 || get_u32(&b) != FMUSTATE_MAGIC)
+    if (size < 12 || get_u32(&b) != FMUSTATE_MAGIC)
         return fail(S, fmi2Error, fn, "not a serialized state of StewartPneumatic (bad magic or too short)");
     unsigned version = get_u32(&b), total = get_u32(&b);
     if (version != FMUSTATE_VERSION)
-        return fail(S, fmi2Error, fn, "serialized state format version %u is not supported (this FMU writes %u)",
-                    version, FMUSTATE_VERSION);
-    if (total != size)
+        return fail(S, fmi2Error, fn, "serialized state format version %u is not supported (this FMU reads and "
+                    "writes version %u only)", version, FMUSTATE_VERSION);
+    if (size < FMUSTATE_HEADER + 4 || total != size)
         return fail(S, fmi2Error, fn, "serialized state is %u bytes long but says %u: truncated or padded",
                     (unsigned)size, total);
     b.pos = size - 4;
@@ -691,28 +801,30 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (fnv1a(b.buf, size - 4) != checksum)
         return fail(S, fmi2Error, fn, "serialized state checksum mismatch: the buffer is corrupted");
     b.pos = 12;
-    unsigned np = get_u32(&b), nx = get_u32(&b);
     int type = get_i32(&b);
-    if (np != N_PARAM_DOUBLES || nx != SP_NSTATES)
-        return fail(S, fmi2Error, fn, "serialized state is of another model version (%u parameters, %u states)", np, nx);
     if (type != (int)S->type)
-        return fail(S, fmi2Error, fn, "serialized state is of a %s instance, this one is %s",
-                    type == fmi2CoSimulation ? "Co-Simulation" : "Model Exchange",
-                    S->type == fmi2CoSimulation ? "Co-Simulation" : "Model Exchange");
+        return fail(S, fmi2Error, fn, "FMU state refused: it is the state of a %s instance, this one is %s",
+                    type_name((fmi2Type)type), type_name(S->type));
+    for (int k = 0; k < 6; k++) {
+        unsigned n = get_u32(&b);
+        if (n != SIZES[k])
+            return fail(S, fmi2Error, fn, "serialized state is of another model version (%u %s, this one has %u)", n,
+                        SIZE_NAMES[k], SIZES[k]);
+    }
     State st = S->st; /* derived fields (ev, G) are recomputed below */
     fields(&b, &st, 1);
     if (b.bad || b.pos != size - 4) return fail(S, fmi2Error, fn, "serialized state has an inconsistent length");
-    int mode_ok = st.mode == MODE_INSTANTIATED || st.mode == MODE_INIT || st.mode == MODE_EVENT ||
-                  st.mode == MODE_CONT || st.mode == MODE_STEP || st.mode == MODE_TERMINATED;
-    SP_Msg msg;
-    if (!mode_ok || !isfinite(st.time)) return fail(S, fmi2Error, fn, "serialized state has an invalid mode or time");
-    if (st.init_valid && (sp_check_params(&st.P, &msg) != SP_OK || sp_check_int_params(&st.IP, &msg) != SP_OK))
-        return fail(S, fmi2Error, fn, "serialized state has invalid parameters: %s", msg.text);
+    st.fk.tight = 0;
+    if (check_state(S, &st, fn) != fmi2OK) return fmi2Error;
+    /* in initialization mode the states follow from the parameters and inputs: recompute them
+     * (the same values) rather than trust the buffer's */
+    if (st.mode == MODE_INIT) st.init_valid = 0;
     sp_geometry(&st.P, &st.G);
     st.ev_valid = 0;
     Snapshot *snap = *FMUstate ? as_snapshot(*FMUstate) : (Snapshot *)calloc(1, sizeof(Snapshot));
-    if (!snap) return fail(S, fmi2Error, fn, "*FMUstate is neither NULL nor a state of this FMU");
+    if (!snap) return fail(S, fmi2Error, fn, "out of memory");
     snap->magic = FMUSTATE_MAGIC;
+    snap->type = S->type;
     snap->st = st;
     *FMUstate = snap;
     return fmi2OK;
@@ -720,8 +832,10 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
 
 /* ---- directional derivatives -------------------------------------------------------------
  * Central differences of the physics along the seed direction, in the current discrete modes
- * (no events), with the step scaled by the knowns' nominal values: h = 1e-6 / max_k |dv_k| /
- * nominal_k, so every known moves by at most 1e-6 of its nominal. Forward kinematics converges
+ * (no events), with the step scaled by the knowns' nominal values: with scale = max_k |dv_k| /
+ * nominal_k, the knowns move by h dv_k / scale, h = 1e-6, so every known moves by at most 1e-6
+ * of its nominal, and the quotient is multiplied by scale (the derivative is linear in the seed;
+ * a result that overflows is refused with fmi2Discard). Forward kinematics converges
  * to rounding in these evaluations (SP_FKCache.tight), so the quotients are smooth functions of
  * the knowns: truncation error O(h^2) ~ 1e-12 and rounding error ~ eps / 1e-6 ~ 1e-10,
  * relative to the nominal scales. Knowns: states and inputs; unknowns: derivatives, Real
@@ -769,22 +883,28 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
         if (v->kind != SP_VK_DERIV && v->kind != SP_VK_OUTPUT && v->kind != SP_VK_STATE)
             return fail(S, fmi2Error, fn, "%s is not an unknown (a derivative, a Real output or a state)", v->name);
     }
+    int seed_ok = isfinite(scale);
+    for (int k = 0; k < SP_NSTATES; k++) seed_ok &= isfinite(dx[k]);
+    for (size_t k = 0; k < sizeof(SP_Inputs) / sizeof(double); k++) seed_ok &= isfinite(((const double *)&du)[k]);
+    if (!seed_ok) /* e.g. 1e308 twice for the same known */
+        return fail(S, fmi2Discard, fn, "the seed overflows (its sum per known or its size relative to the "
+                    "nominal values is not finite)");
     if (scale == 0.0) { /* zero seed: zero derivative */
         for (size_t k = 0; k < nUnknown; k++) dvUnknown[k] = 0.0;
         return fmi2OK;
     }
-    const double h = 1e-6 / scale;
+    const double h = 1e-6;
     double xp[SP_NSTATES], xm[SP_NSTATES];
     SP_Inputs ip = S->st.in, im = S->st.in;
     const double *pu = (const double *)&du;
     double *pp = (double *)&ip, *pm = (double *)&im;
     for (size_t k = 0; k < sizeof(SP_Inputs) / sizeof(double); k++) {
-        pp[k] += h * pu[k];
-        pm[k] -= h * pu[k];
+        pp[k] += h * (pu[k] / scale);
+        pm[k] -= h * (pu[k] / scale);
     }
     for (int k = 0; k < SP_NSTATES; k++) {
-        xp[k] = S->st.x[k] + h * dx[k];
-        xm[k] = S->st.x[k] - h * dx[k];
+        xp[k] = S->st.x[k] + h * (dx[k] / scale);
+        xm[k] = S->st.x[k] - h * (dx[k] / scale);
     }
     SP_FKCache fk = S->st.fk; /* warm start from the current pose, converged to rounding */
     fk.tight = 1;
@@ -794,11 +914,15 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     SP_FKCache fk2 = fk;
     st = eval_at(S, xp, &ip, &fk, evp, fn);
     if (st == fmi2OK) st = eval_at(S, xm, &im, &fk2, evm, fn);
-    if (st == fmi2OK)
-        for (size_t k = 0; k < nUnknown; k++) {
-            const SP_Var *v = find_var(vUnknown_ref[k]); /* checked above */
-            dvUnknown[k] = (unknown_value(v, xp, evp) - unknown_value(v, xm, evm)) / (2 * h);
-        }
+    for (size_t k = 0; k < nUnknown && st == fmi2OK; k++) {
+        const SP_Var *v = find_var(vUnknown_ref[k]); /* checked above */
+        double d = (unknown_value(v, xp, evp) - unknown_value(v, xm, evm)) / (2 * h) * scale;
+        if (!isfinite(d))
+            st = fail(S, fmi2Discard, fn, "the directional derivative of %s is not finite (it overflows for "
+                      "this seed)", v->name);
+        else
+            dvUnknown[k] = d;
+    }
     free(evp);
     return st;
 }
@@ -870,10 +994,8 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
     if (nx != SP_NSTATES || !x)
         return fail(S, fmi2Error, "fmi2SetContinuousStates", "expected %d states, got %u",
                     SP_NSTATES, (unsigned)nx);
-    for (size_t k = 0; k < nx; k++)
-        if (isnan(x[k]))
-            return fail(S, fmi2Error, "fmi2SetContinuousStates", "state %u is NaN; not applied",
-                        (unsigned)k);
+    SP_Msg msg;
+    if (check_states(x, &msg) != 0) return fail(S, fmi2Error, "fmi2SetContinuousStates", "%s", msg.text);
     memcpy(S->st.x, x, sizeof S->st.x);
     S->st.ev_valid = 0;
     return fmi2OK;
@@ -927,20 +1049,34 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     BEGIN("fmi2DoStep", MODE_STEP)
     (void)noSetFMUStatePriorToCurrentPoint;
     const char *fn = "fmi2DoStep";
+    if (!S->integ) /* cannot happen: only a Co-Simulation instance reaches StepComplete */
+        return fail(S, fmi2Error, fn, "not a Co-Simulation instance");
     if (!(h > 0) || !isfinite(h)) return fail(S, fmi2Error, fn, "communicationStepSize %g must be > 0", h);
     if (!(fabs(t - S->st.time) <= 1e-9 * (1.0 + fabs(t))))
         return fail(S, fmi2Error, fn, "currentCommunicationPoint %.17g is not the FMU's time %.17g", t, S->st.time);
+    if (!(isfinite(t + h) && t + h > S->st.time))
+        return fail(S, fmi2Error, fn, "communicationStepSize %g does not advance the time %.17g", h, S->st.time);
     SP_ModelRef m = {&S->st.P, &S->st.IP, &S->st.G, &S->st.in, &S->st.M, &S->st.fk, SP_STATE_NOMINALS,
                      log_change, S};
     SP_Msg msg;
-    int n_events = 0;
-    if (sp_integrate(S->integ, &m, &S->st.solver, S->st.x, S->st.time, t + h, &n_events, &msg) != SP_OK)
-        return fail(S, fmi2Discard, fn, "step from t = %.9g s by %g s not done, the FMU stays at t = %.9g s: %s",
-                    S->st.time, h, S->st.time, msg.text);
+    SP_WorkBudget budget;
+    SP_StepInfo info;
+    sp_work_budget(&S->st.P, &S->st.solver, t + h - S->st.time, &budget);
+    const State before = S->st;
+    if (sp_integrate(S->integ, &m, &S->st.solver, &budget, S->st.x, S->st.time, t + h, &info, &msg) != SP_OK) {
+        S->st.terminated = info.terminal;
+        return fail(S, fmi2Discard, fn, "step from t = %.9g s by %g s not done, the FMU stays at t = %.9g s%s: %s",
+                    S->st.time, h, S->st.time,
+                    info.terminal ? " and cannot go on (no smaller step gets past this point)" : "", msg.text);
+    }
     S->st.time = t + h;
     S->st.ev_valid = 0;
+    S->st.terminated = 0; /* fmi2Terminated is the verdict of the last step */
     fmi2Status st = ensure_eval(S, fn);
-    if (st != fmi2OK) return st;
+    if (st != fmi2OK) { /* the end point cannot be evaluated: stay at the start of the step */
+        S->st = before;
+        return st;
+    }
     check_excursions(S);
     return fmi2OK;
 }
@@ -997,7 +1133,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     BEGIN("fmi2GetBooleanStatus", MODE_AFTER_INST)
     if (!value) return fail(S, fmi2Error, "fmi2GetBooleanStatus", "NULL argument");
     if (s != fmi2Terminated) return fmi2Discard;
-    *value = fmi2False;
+    *value = S->st.terminated ? fmi2True : fmi2False;
     return fmi2OK;
 }
 

@@ -13,6 +13,8 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #define SP_MAX_EVENTS_PER_STEP 10000 /* beyond this a communication step is a Zeno cascade */
+/* internal step size, in units of the fastest time scale, below which a failure is terminal */
+#define SP_H_COLLAPSE 1e-6
 
 struct SP_Integrator {
     SUNContext ctx;
@@ -24,6 +26,9 @@ struct SP_Integrator {
     SP_Eval ev;
     SP_Status rhs_status;
     SP_Msg rhs_msg;
+    int rhs_failed;      /* the right-hand side failed at least once in this call */
+    int rhs_failed_step; /* ... in the current internal step */
+    SP_Msg rhs_fail_msg; /* why, the last time */
     char cvode_msg[256];
 };
 
@@ -32,7 +37,12 @@ static int rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
     SP_Integrator *I = (SP_Integrator *)ud;
     const SP_ModelRef *m = I->m;
     I->rhs_status = sp_eval(m->P, m->IP, m->G, m->M, m->in, NV_DATA_S(y), m->fk, &I->ev, &I->rhs_msg);
-    if (I->rhs_status != SP_OK) return 1; /* recoverable: CVODE retries with a smaller step */
+    if (I->rhs_status != SP_OK) { /* recoverable: CVODE retries with a smaller step */
+        I->rhs_failed = 1;
+        I->rhs_failed_step = 1;
+        I->rhs_fail_msg = I->rhs_msg;
+        return 1;
+    }
     memcpy(NV_DATA_S(ydot), I->ev.dx, sizeof I->ev.dx);
     return 0;
 }
@@ -74,8 +84,7 @@ SP_Status sp_integrator_new(SP_Integrator **out, SP_Msg *msg) {
              CVodeSetUserData(I->cvode, I) == CV_SUCCESS &&
              CVodeSetErrHandlerFn(I->cvode, on_error, I) == CV_SUCCESS &&
              CVodeRootInit(I->cvode, SP_NEVENTS, roots) == CV_SUCCESS &&
-             CVodeSetNoInactiveRootWarn(I->cvode) == CV_SUCCESS &&
-             CVodeSetMaxNumSteps(I->cvode, 200000) == CV_SUCCESS;
+             CVodeSetNoInactiveRootWarn(I->cvode) == CV_SUCCESS;
     }
     if (ok) {
         I->A = SUNDenseMatrix(SP_NSTATES, SP_NSTATES, I->ctx);
@@ -102,21 +111,35 @@ void sp_integrator_free(SP_Integrator *I) {
     free(I);
 }
 
+void sp_work_budget(const SP_Params *P, const SP_SolverParams *sp, double h, SP_WorkBudget *budget) {
+    const double tau = sp_fastest_time_scale(P);
+    double n = SP_MIN_STEPS_PER_CALL + SP_STEPS_PER_TAU * h / tau;
+    if (sp->h_max > 0) n += h / sp->h_max;
+    budget->max_steps = n < SP_MAX_STEPS_PER_CALL ? (long)ceil(n) : SP_MAX_STEPS_PER_CALL;
+    budget->h_collapse = SP_H_COLLAPSE * tau;
+}
+
 SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp,
-                       double x[SP_NSTATES], double t0, double t1, int *n_events, SP_Msg *msg) {
+                       const SP_WorkBudget *budget, double x[SP_NSTATES], double t0, double t1,
+                       SP_StepInfo *info, SP_Msg *msg) {
     double x0[SP_NSTATES];
     SP_Modes M0 = *m->M;
     SP_FKCache fk0 = *m->fk;
     memcpy(x0, x, sizeof x0);
-    *n_events = 0;
+    info->n_events = 0;
+    info->n_steps = 0;
+    info->terminal = 0;
     I->m = m;
     I->cvode_msg[0] = '\0';
     I->rhs_status = SP_OK;
+    I->rhs_failed = 0;
     for (int k = 0; k < SP_NSTATES; k++) NV_Ith_S(I->abstol, k) = sp->atol * m->nominal[k];
 
     double t = t0;
     SP_Status st = SP_OK;
-    while (t < t1) {
+    /* One internal step per CVode call (CV_ONE_STEP), so that the budget is counted here and a
+     * collapse of the step size is seen at once. */
+    while (t < t1 && st == SP_OK) {
         memcpy(NV_DATA_S(I->y), x, SP_NSTATES * sizeof(double));
         if (CVodeReInit(I->cvode, t, I->y) != CV_SUCCESS ||
             CVodeSVtolerances(I->cvode, sp->rtol, I->abstol) != CV_SUCCESS ||
@@ -128,24 +151,56 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             break;
         }
         realtype tret = t;
-        int flag = CVode(I->cvode, t1, I->y, &tret, CV_NORMAL);
-        if (flag < 0) {
-            if (I->rhs_status != SP_OK)
-                snprintf(msg->text, sizeof msg->text, "CVODE failed at t = %.9g s: %.160s (%.100s)", (double)tret,
-                         I->rhs_msg.text, I->cvode_msg);
-            else
-                snprintf(msg->text, sizeof msg->text, "CVODE failed at t = %.9g s: %.260s", (double)tret,
-                         I->cvode_msg[0] ? I->cvode_msg : "unknown error");
-            st = SP_DOMAIN;
-            break;
+        int flag = CV_SUCCESS;
+        for (;;) {
+            if (info->n_steps >= budget->max_steps) {
+                snprintf(msg->text, sizeof msg->text,
+                         "work budget exhausted at t = %.12g s: %ld internal steps, the budget of this "
+                         "communication step, did not reach its end (a smaller step may)",
+                         (double)tret, budget->max_steps);
+                st = SP_DOMAIN;
+                break;
+            }
+            I->rhs_failed_step = 0;
+            flag = CVode(I->cvode, t1, I->y, &tret, CV_ONE_STEP);
+            if (flag < 0) {
+                realtype h_cur = 0;
+                CVodeGetCurrentStep(I->cvode, &h_cur);
+                info->terminal = fabs((double)h_cur) < budget->h_collapse;
+                if (I->rhs_failed)
+                    snprintf(msg->text, sizeof msg->text, "CVODE failed at t = %.12g s (internal step %.3g s): "
+                             "%.150s (%.80s)", (double)tret, (double)h_cur, I->rhs_fail_msg.text, I->cvode_msg);
+                else
+                    snprintf(msg->text, sizeof msg->text, "CVODE failed at t = %.12g s (internal step %.3g s): %.230s",
+                             (double)tret, (double)h_cur, I->cvode_msg[0] ? I->cvode_msg : "unknown error");
+                st = SP_DOMAIN;
+                break;
+            }
+            info->n_steps++;
+            realtype h_last = 0;
+            CVodeGetLastStep(I->cvode, &h_last);
+            if (I->rhs_failed_step && fabs((double)h_last) < budget->h_collapse) {
+                /* the model failed beyond t and the step size collapsed: the trajectory runs
+                 * into the edge of the domain at t, which no smaller communication step gets
+                 * past */
+                snprintf(msg->text, sizeof msg->text,
+                         "the trajectory leaves the model's domain at t = %.12g s (internal step collapsed "
+                         "to %.3g s): %.200s", (double)tret, (double)h_last, I->rhs_fail_msg.text);
+                info->terminal = 1;
+                st = SP_DOMAIN;
+                break;
+            }
+            if (flag == CV_ROOT_RETURN || flag == CV_TSTOP_RETURN) break;
         }
+        if (st != SP_OK) break;
         memcpy(x, NV_DATA_S(I->y), SP_NSTATES * sizeof(double));
         t = (flag == CV_ROOT_RETURN) ? (double)tret : t1;
         if (flag == CV_ROOT_RETURN) {
-            if (++*n_events > SP_MAX_EVENTS_PER_STEP) {
+            if (++info->n_events > SP_MAX_EVENTS_PER_STEP) {
                 snprintf(msg->text, sizeof msg->text,
                          "more than %d events in one communication step ending at t = %.9g s (a Zeno "
                          "cascade?)", SP_MAX_EVENTS_PER_STEP, t1);
+                info->terminal = 1;
                 st = SP_DOMAIN;
                 break;
             }

@@ -562,5 +562,40 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
                     STATE_NAMES[k % 5]);
             return SP_DOMAIN;
         }
+    /* outputs and event indicators too: a result that overflows is not returned as valid */
+    const double *o = (const double *)&ev->out;
+    for (size_t k = 0; k < sizeof ev->out / sizeof(double); k++)
+        if (!isfinite(o[k])) {
+            set_msg(msg, "an output is not finite (field %u of the outputs)", (unsigned)k);
+            return SP_DOMAIN;
+        }
+    for (int k = 0; k < SP_NEVENTS; k++)
+        if (!isfinite(ev->z[k])) {
+            set_msg(msg, "event indicator %d is not finite", k + 1);
+            return SP_DOMAIN;
+        }
     return SP_OK;
+}
+
+/* ---- time scales ------------------------------------------------------------------------ */
+
+double sp_fastest_time_scale(const SP_Params *P) {
+    /* Piston (mass M_p): rod spring, end-stop spring and the two air springs in parallel. The
+     * air spring of a chamber is gamma1 A_pn^2 p / v (eqs. 53-54 linearised in x_pos); inside
+     * the domain p < 2 p_m (p_p + p_n = 2 p_m, both > 0) and v >= V_0 inside the stroke. */
+    const double k_air = P->gamma1 * P->A_pn * P->A_pn * 2 * P->p_m * (1 / P->V_0p + 1 / P->V_0n);
+    const double k_piston = P->k_rod + P->k_stop + k_air;
+    double tau = sqrt(P->M_p / k_piston);
+    /* damping time of the piston (viscous friction, rod and end-stop dampers) */
+    const double c = P->b + P->c_rod + P->c_stop;
+    if (c > 0 && P->M_p / c < tau) tau = P->M_p / c;
+    /* platform on the six rods: translation (mass m) and rotation (smallest moment of inertia
+     * over r_B^2, the lever of the rods) */
+    if (P->k_rod > 0) {
+        double I_min = fmin(P->I_xx, fmin(P->I_yy, P->I_zz));
+        double m_eff = fmin(P->m, I_min / (P->r_B * P->r_B));
+        double t_pl = sqrt(m_eff / (SP_NLEGS * P->k_rod));
+        if (t_pl < tau) tau = t_pl;
+    }
+    return tau;
 }

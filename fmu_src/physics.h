@@ -148,5 +148,9 @@ int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTA
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                   const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                   SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
+/* The fastest physical time scale of the model [s] (docs/model.md, "Work bound"): the shortest
+ * of 1/omega of the stiffest oscillator (piston on rod, end stop and air springs; platform on
+ * the rods) and of the damping times of the piston. Valid parameters (sp_check_params). */
+double sp_fastest_time_scale(const SP_Params *P);
 
 #endif

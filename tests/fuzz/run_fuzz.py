@@ -1,0 +1,97 @@
+#!/usr/bin/env python3
+"""Build the libFuzzer harness (tests/fuzz/fuzz_fmi.c, clang with ASan + UBSan) and run a
+campaign on a copy of the seed corpus; exit 1 on any crash, sanitizer report, leak, timeout or
+harness invariant violation, and print a summary line:
+
+    FUZZ SUMMARY executions=N seconds=S exec_per_s=R cov=C ft=F corpus=K result=clean|FAILED
+
+Short fixed-seed campaign (what CI runs, tests/test_fuzz.py):
+    .venv/bin/python tests/fuzz/run_fuzz.py --runs 3000 --seed 1
+Long campaign (docs/validation.md; one job, the machine is shared):
+    .venv/bin/python tests/fuzz/run_fuzz.py --runs 1000000 --seed 13 --work build/fuzz/long
+A crashing input is written to the work directory (crash-*, timeout-*, leak-*); reproduce it with
+    build/fuzz/fuzz_fmi <file>        (FUZZ_TRACE=1 prints every fmi2DoStep and log message)
+"""
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
+BUILD = ROOT / "build" / "fuzz"
+BAD = ("ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "runtime error:", "ERROR: libFuzzer",
+       "FUZZ INVARIANT VIOLATED", "SUMMARY: UndefinedBehaviorSanitizer", "==ERROR")
+
+
+def fmi_headers():
+    import fmpy
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+def build(build_dir=BUILD):
+    clang = shutil.which("clang")
+    if not clang:
+        sys.exit("run_fuzz.py: clang not found (Debian package clang; ./run.sh installs it)")
+    cmake = "/usr/bin/cmake" if Path("/usr/bin/cmake").exists() else "cmake"
+    subprocess.run([cmake, "-S", ROOT / "fmu_src", "-B", build_dir, "-DCMAKE_BUILD_TYPE=RelWithDebInfo",
+                    f"-DCMAKE_C_COMPILER={clang}", "-DSP_FUZZ=ON", "-DSP_BUILD_TESTS=OFF",
+                    f"-DFMI_HEADERS_DIR={fmi_headers()}", f"-DPython3_EXECUTABLE={sys.executable}"],
+                   check=True, capture_output=True)
+    subprocess.run([cmake, "--build", build_dir, "--target", "fuzz_fmi"], check=True, capture_output=True)
+    return build_dir / "fuzz_fmi"
+
+
+def campaign(exe, work, runs, seed, timeout, max_len, max_total_time=0):
+    work = Path(work)
+    corpus = work / "corpus"
+    if corpus.exists():
+        shutil.rmtree(corpus)
+    shutil.copytree(HERE / "corpus", corpus)  # the repository's seeds stay as they are
+    cmd = [str(exe), str(corpus), f"-runs={runs}", f"-seed={seed}", f"-timeout={timeout}",
+           f"-max_len={max_len}", "-rss_limit_mb=2048", "-detect_leaks=1", "-print_final_stats=1",
+           f"-artifact_prefix={work}/"]
+    if max_total_time:
+        cmd.append(f"-max_total_time={max_total_time}")
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:allocator_may_return_null=1",
+               UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    log = work / "fuzz.log"
+    with open(log, "w") as f:
+        p = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
+    text = log.read_text(errors="replace")
+    m_done = re.search(r"Done (\d+) runs in (\d+) second", text)
+    stats = re.findall(r"#(\d+)\s+\w+\s+cov: (\d+) ft: (\d+) corp: (\d+)", text)
+    execs = int(m_done.group(1)) if m_done else (int(stats[-1][0]) if stats else 0)
+    secs = int(m_done.group(2)) if m_done else 0
+    cov, ft, corp = (stats[-1][1], stats[-1][2], stats[-1][3]) if stats else ("?", "?", "?")
+    bad = [b for b in BAD if b in text]
+    artifacts = sorted(str(a) for a in work.glob("*-*") if a.name.split("-")[0] in ("crash", "leak", "timeout", "oom"))
+    ok = p.returncode == 0 and not bad and not artifacts and m_done is not None
+    rate = execs / secs if secs else float("nan")
+    print(f"FUZZ SUMMARY executions={execs} seconds={secs} exec_per_s={rate:.0f} cov={cov} ft={ft} "
+          f"corpus={corp} result={'clean' if ok else 'FAILED'}")
+    if not ok:
+        print(f"return code {p.returncode}; reports: {bad}; artifacts: {artifacts}; log: {log}")
+        print(text[-4000:])
+    return ok
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=3000)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--timeout", type=int, default=2, help="libFuzzer -timeout per input, s")
+    ap.add_argument("--max-len", type=int, default=1024)
+    ap.add_argument("--max-total-time", type=int, default=0)
+    ap.add_argument("--work", default=str(BUILD / "campaign"))
+    a = ap.parse_args()
+    exe = build()
+    Path(a.work).mkdir(parents=True, exist_ok=True)
+    sys.exit(0 if campaign(exe, a.work, a.runs, a.seed, a.timeout, a.max_len, a.max_total_time) else 1)
+
+
+if __name__ == "__main__":
+    main()
