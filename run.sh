@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # StewartPneumatic quick start.
-#   ./run.sh demo   set up (Python venv; system packages gcc, cmake, SUNDIALS, valgrind if missing),
+#   ./run.sh demo   set up (Python venv; system packages gcc, cmake, SUNDIALS, valgrind, clang if missing),
 #                   build dist/StewartPneumatic.fmu
 #                   and run the default scenario: results/default_scenario.csv and .png
 #   ./run.sh test   set up, build, and run the whole test suite
@@ -13,6 +13,7 @@ setup_system() {
   command -v gcc >/dev/null || missing+=(gcc)
   [ -x /usr/bin/cmake ] || command -v cmake >/dev/null || missing+=(cmake)
   command -v valgrind >/dev/null || missing+=(valgrind)
+  command -v clang >/dev/null || missing+=(clang)   # libFuzzer + ASan/UBSan harness, tests/fuzz
   command -v nm >/dev/null || missing+=(binutils)
   [ -f /usr/include/cvode/cvode.h ] && [ -f /usr/lib/x86_64-linux-gnu/libsundials_cvode.a ] || missing+=(libsundials-dev)
   if [ ${#missing[@]} -gt 0 ]; then
