@@ -58,7 +58,6 @@ typedef struct {
 
     int joint_excursion[SP_NLEGS], stop_excursion[SP_NLEGS];
     SP_SolverParams solver; /* Co-Simulation: CVODE settings (tunable) */
-    int terminated; /* Co-Simulation: a step failed in a way no smaller step can cure */
 } State;
 
 typedef struct {
@@ -68,6 +67,9 @@ typedef struct {
     fmi2Type type;
     int log_on[LOG_NCAT];
     SP_Integrator *integ; /* Co-Simulation only */
+    /* Co-Simulation: the trajectory reached the end of the model's domain (docs/model.md 11);
+     * fmi2Terminated is true until the state is set back (fmi2SetFMUstate) or reset */
+    int terminated;
     State st;
 } Instance;
 
@@ -90,7 +92,7 @@ static void log_msg(Instance *S, fmi2Status status, int cat, const char *fmt, ..
 
 static void log_msg(Instance *S, fmi2Status status, int cat, const char *fmt, ...) {
     if (!S->logger || !(S->log_on[cat] || S->log_on[LOG_ALL])) return;
-    char raw[512], buf[1024];
+    char raw[1200], buf[2400];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(raw, sizeof raw, fmt, ap);
@@ -119,7 +121,7 @@ static fmi2Status fail(Instance *S, fmi2Status st, const char *fn, const char *f
     SP_PRINTF(4, 5);
 
 static fmi2Status fail(Instance *S, fmi2Status st, const char *fn, const char *fmt, ...) {
-    char buf[480];
+    char buf[1024];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
@@ -182,7 +184,6 @@ static void set_start_values(Instance *S) {
     S->st.ev_valid = 0;
     memset(S->st.joint_excursion, 0, sizeof S->st.joint_excursion);
     memset(S->st.stop_excursion, 0, sizeof S->st.stop_excursion);
-    S->st.terminated = 0;
 }
 
 static const SP_Var *find_var(fmi2ValueReference vr) {
@@ -367,6 +368,9 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     fmi2Status st = ensure_eval(S, "fmi2ExitInitializationMode");
     if (st != fmi2OK) return fmi2Error;
     S->st.mode = S->type == fmi2CoSimulation ? MODE_STEP : MODE_EVENT;
+    SP_Msg warn;
+    if (sp_envelope_warning(&S->st.P, &S->st.IP, S->st.x, &warn))
+        log_msg(S, fmi2Warning, LOG_WARNING, "fmi2ExitInitializationMode: %s", warn.text);
     log_msg(S, fmi2OK, LOG_EVENTS, "initialised at rest at pose0 (%g, %g, %g, %g, %g, %g)",
             S->st.P.pose0[0], S->st.P.pose0[1], S->st.P.pose0[2], S->st.P.pose0[3], S->st.P.pose0[4],
             S->st.P.pose0[5]);
@@ -384,6 +388,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
     BEGIN("fmi2Reset", MODE_ANY)
     S->st.mode = MODE_INSTANTIATED;
     S->st.time = 0.0;
+    S->terminated = 0;
     set_start_values(S);
     return fmi2OK;
 }
@@ -543,7 +548,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
  * initialisation applies to it (check_state): the checksum only guards against accidents. */
 
 #define FMUSTATE_MAGIC 0x53504653u /* "SPFS" */
-#define FMUSTATE_VERSION 2u        /* 2: interface, sizes, fmi2Terminated; 1: without */
+#define FMUSTATE_VERSION 3u /* 3: interface and sizes, fields checked; 2: valveModel */
 #define FMUSTATE_HEADER 40u
 
 typedef struct {
@@ -613,9 +618,6 @@ static fmi2Status check_state(Instance *S, const State *st, const char *fn) {
         if (!isfinite(st->fk.pose[k]))
             return fail(S, fmi2Error, fn, "FMU state refused: forward-kinematics warm start pose[%d] = %g is not finite",
                         k, st->fk.pose[k]);
-    if (!is_flag(st->terminated) || (st->terminated && S->type != fmi2CoSimulation))
-        return fail(S, fmi2Error, fn, "FMU state refused: terminated flag %d is invalid for a %s instance",
-                    st->terminated, type_name(S->type));
     return fmi2OK;
 }
 
@@ -641,6 +643,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
                     type_name(snap->type), type_name(S->type));
     if (check_state(S, &snap->st, fn) != fmi2OK) return fmi2Error;
     S->st = snap->st;
+    S->terminated = 0;
     return fmi2OK;
 }
 
@@ -735,7 +738,6 @@ static void fields(Bytes *b, State *st, int dir) {
     I32(st->init_valid);
     double *ps = (double *)&st->solver;
     for (size_t k = 0; k < N_SOLVER_DOUBLES; k++) F64(ps[k]);
-    I32(st->terminated);
 #undef F64
 #undef I32
 }
@@ -955,6 +957,14 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     if (n > 0 || states_changed) S->st.ev_valid = 0;
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
+    if (sp_domain_indicator(&S->st.P, S->st.x) <= SP_DOMAIN_END_TOL) {
+        /* the state event of z_dom: the end of the model's domain (docs/model.md 11) */
+        SP_Msg why;
+        sp_domain_reason(&S->st.P, S->st.x, &why);
+        log_msg(S, fmi2Warning, LOG_WARNING, "fmi2NewDiscreteStates: t = %.9g s: %s; the FMU requests "
+                "the end of the simulation (terminateSimulation)", S->st.time, why.text);
+        info->terminateSimulation = fmi2True;
+    }
     info->nominalsOfContinuousStatesChanged = fmi2False;
     info->valuesOfContinuousStatesChanged = states_changed ? fmi2True : fmi2False;
     info->nextEventTimeDefined = fmi2False;
@@ -1058,20 +1068,25 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         return fail(S, fmi2Error, fn, "communicationStepSize %g does not advance the time %.17g", h, S->st.time);
     SP_ModelRef m = {&S->st.P, &S->st.IP, &S->st.G, &S->st.in, &S->st.M, &S->st.fk, SP_STATE_NOMINALS,
                      log_change, S};
+    if (S->terminated)
+        return fail(S, fmi2Discard, fn, "the simulation ended at t = %.9g s (the end of the model's domain, "
+                    "logged then; fmi2Terminated is true): call fmi2Terminate, or set an earlier FMU state", S->st.time);
     SP_Msg msg;
     SP_WorkBudget budget;
     SP_StepInfo info;
     sp_work_budget(&S->st.P, &S->st.solver, t + h - S->st.time, &budget);
     const State before = S->st;
-    if (sp_integrate(S->integ, &m, &S->st.solver, &budget, S->st.x, S->st.time, t + h, &info, &msg) != SP_OK) {
-        S->st.terminated = info.terminal;
-        return fail(S, fmi2Discard, fn, "step from t = %.9g s by %g s not done, the FMU stays at t = %.9g s%s: %s",
-                    S->st.time, h, S->st.time,
-                    info.terminal ? " and cannot go on (no smaller step gets past this point)" : "", msg.text);
+    SP_Status ist = sp_integrate(S->integ, &m, &S->st.solver, &budget, S->st.x, S->st.time, t + h, &info, &msg);
+    if (ist == SP_END) {
+        S->terminated = 1; /* no smaller step cures it: a master must stop (docs/model.md 11, 12) */
+        return fail(S, fmi2Discard, fn, "the simulation ends at t = %.9g s, the last successful time "
+                    "(fmi2Terminated is true): %s", S->st.time, msg.text);
     }
+    if (ist != SP_OK)
+        return fail(S, fmi2Discard, fn, "step from t = %.9g s by %g s not done, the FMU stays at t = %.9g s: %s",
+                    S->st.time, h, S->st.time, msg.text);
     S->st.time = t + h;
     S->st.ev_valid = 0;
-    S->st.terminated = 0; /* fmi2Terminated is the verdict of the last step */
     fmi2Status st = ensure_eval(S, fn);
     if (st != fmi2OK) { /* the end point cannot be evaluated: stay at the start of the step */
         S->st = before;
@@ -1133,7 +1148,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     BEGIN("fmi2GetBooleanStatus", MODE_AFTER_INST)
     if (!value) return fail(S, fmi2Error, "fmi2GetBooleanStatus", "NULL argument");
     if (s != fmi2Terminated) return fmi2Discard;
-    *value = S->st.terminated ? fmi2True : fmi2False;
+    *value = S->terminated ? fmi2True : fmi2False;
     return fmi2OK;
 }
 

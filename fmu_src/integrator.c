@@ -166,14 +166,23 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             if (flag < 0) {
                 realtype h_cur = 0;
                 CVodeGetCurrentStep(I->cvode, &h_cur);
-                info->terminal = fabs((double)h_cur) < budget->h_collapse;
-                if (I->rhs_failed)
+                /* the model cannot be evaluated even with CVODE's smallest steps, or CVODE gave up
+                 * with a collapsed step: the trajectory has left the model's domain
+                 * (docs/model.md 11, 12), which no smaller step cures */
+                int rhs_end = I->rhs_status != SP_OK &&
+                              (flag == CV_RHSFUNC_FAIL || flag == CV_FIRST_RHSFUNC_ERR || flag == CV_REPTD_RHSFUNC_ERR ||
+                               flag == CV_UNREC_RHSFUNC_ERR || flag == CV_RTFUNC_FAIL);
+                info->terminal = rhs_end || fabs((double)h_cur) < budget->h_collapse;
+                if (rhs_end)
+                    snprintf(msg->text, sizeof msg->text, "the model cannot be evaluated beyond t = %.9g s: %.200s",
+                             (double)tret, I->rhs_msg.text);
+                else if (I->rhs_failed)
                     snprintf(msg->text, sizeof msg->text, "CVODE failed at t = %.12g s (internal step %.3g s): "
                              "%.150s (%.80s)", (double)tret, (double)h_cur, I->rhs_fail_msg.text, I->cvode_msg);
                 else
                     snprintf(msg->text, sizeof msg->text, "CVODE failed at t = %.12g s (internal step %.3g s): %.230s",
                              (double)tret, (double)h_cur, I->cvode_msg[0] ? I->cvode_msg : "unknown error");
-                st = SP_DOMAIN;
+                st = info->terminal ? SP_END : SP_DOMAIN;
                 break;
             }
             info->n_steps++;
@@ -187,7 +196,7 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
                          "the trajectory leaves the model's domain at t = %.12g s (internal step collapsed "
                          "to %.3g s): %.200s", (double)tret, (double)h_last, I->rhs_fail_msg.text);
                 info->terminal = 1;
-                st = SP_DOMAIN;
+                st = SP_END;
                 break;
             }
             if (flag == CV_ROOT_RETURN || flag == CV_TSTOP_RETURN) break;
@@ -195,13 +204,22 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         if (st != SP_OK) break;
         memcpy(x, NV_DATA_S(I->y), SP_NSTATES * sizeof(double));
         t = (flag == CV_ROOT_RETURN) ? (double)tret : t1;
+        if (flag == CV_ROOT_RETURN && sp_domain_indicator(m->P, x) <= SP_DOMAIN_END_TOL) {
+            /* z_dom reached 0: the end of the model's domain (docs/model.md 7.3, 11) */
+            SP_Msg reason;
+            sp_domain_reason(m->P, x, &reason);
+            snprintf(msg->text, sizeof msg->text, "at t = %.9g s, %.460s", t, reason.text);
+            info->terminal = 1;
+            st = SP_END;
+            break;
+        }
         if (flag == CV_ROOT_RETURN) {
             if (++info->n_events > SP_MAX_EVENTS_PER_STEP) {
                 snprintf(msg->text, sizeof msg->text,
                          "more than %d events in one communication step ending at t = %.9g s (a Zeno "
                          "cascade?)", SP_MAX_EVENTS_PER_STEP, t1);
-                info->terminal = 1;
-                st = SP_DOMAIN;
+                info->terminal = 1; /* a Zeno point: smaller steps only get closer to it */
+                st = SP_END;
                 break;
             }
             SP_ModeChange ch[SP_MAX_CHANGES];

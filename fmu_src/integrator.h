@@ -65,7 +65,10 @@ void sp_work_budget(const SP_Params *P, const SP_SolverParams *sp, double h, SP_
 
 /* Integrates x from t0 to exactly t1, handling every state event inside, within the work
  * budget. On failure x, the modes and the FK warm start are those of t0 again, and msg says
- * why. */
+ * why. SP_END (and info->terminal): the trajectory reached the end of the model's domain (the
+ * domain indicator reached 0, the model could not be evaluated even with the smallest steps,
+ * or the internal step collapsed, SP_WorkBudget.h_collapse), which no smaller communication step
+ * cures; any other failure (SP_DOMAIN, e.g. the budget ran out) may be cured by a smaller step. */
 SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp,
                        const SP_WorkBudget *budget, double x[SP_NSTATES], double t0, double t1,
                        SP_StepInfo *info, SP_Msg *msg);

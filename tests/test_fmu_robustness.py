@@ -31,17 +31,17 @@ def _fnv1a(data):
 
 
 class StateBuffer:
-    """A serialized FMU state as the FMU writes it (fmi2_glue.c, format versions 1 and 2), with
+    """A serialized FMU state as the FMU writes it (fmi2_glue.c, format versions 1 to 3), with
     the offsets of its fields, to forge one field and re-seal the checksum as a hostile host
     could (the format is documented in the sources)."""
 
     def __init__(self, blob):
         self.b = bytearray(blob)
         self.version = struct.unpack_from("<I", self.b, 4)[0]
-        if self.version == 1:  # magic, version, length, n_params, n_states, type
+        if self.version in (1, 2):  # magic, version, length, n_params, n_states, type (2: + valveModel)
             n_par, n_x = struct.unpack_from("<II", self.b, 12)
-            n_ipar, n_in, n_legs, hdr = 1, 12, 6, 24
-        else:  # magic, version, length, type, sizes (params, int params, inputs, states, legs, solver)
+            n_ipar, n_in, n_legs, hdr = self.version, 12, 6, 24
+        else:  # 3: magic, version, length, type, sizes (params, int params, inputs, states, legs, solver)
             n_par, n_ipar, n_in, n_x, n_legs, _ = struct.unpack_from("<6I", self.b, 16)
             hdr = 40
         o, self.off = hdr, {}
@@ -223,10 +223,11 @@ def test_forged_field_of_a_serialized_state_is_refused_naming_it(fmu_path, name,
 def test_old_format_version_is_refused_naming_the_versions(fmu_path):
     a = _cs_running(fmu_path)
     buf = StateBuffer(a.fmu.serializeFMUstate(a.fmu.getFMUstate()))
-    buf.set_i32(4, 1)
-    with pytest.raises(FMICallException):
-        a.fmu.deSerializeFMUstate(buf.sealed())
-    assert "format version 1 is not supported (this FMU reads and writes version 2 only)" in a.texts()[-1]
+    for old in (1, 2):  # 1: before valveModel; 2: before the interface and the sizes were recorded
+        buf.set_i32(4, old)
+        with pytest.raises(FMICallException):
+            a.fmu.deSerializeFMUstate(buf.sealed())
+        assert f"format version {old} is not supported (this FMU reads and writes version 3 only)" in a.texts()[-1]
     a.free()
 
 
@@ -263,7 +264,7 @@ def test_held_valve_step_returns_within_the_bound_and_terminates(fmu_path):
     assert status == DISCARD
     assert max(times) < CALL_BOUND_S, times[-3:]
     msg = a.texts()[-1]
-    assert "leaves the model's domain" in msg and "leg 1: chamber pressure p_p" in msg, msg
+    assert "fmi2Terminated is true" in msg and "end of the model's domain: leg 1 chamber pressure p_p" in msg, msg
     assert a.fmu.getBooleanStatus(TERMINATED)
     assert a.fmu.getRealStatus(LAST_SUCCESSFUL_TIME) == pytest.approx(last_good)
     # a smaller step does not get past the point either, and also returns at once
@@ -281,6 +282,23 @@ def test_huge_external_force_step_returns_within_the_bound(fmu_path):
     status, times, _ = _step_until_discard(a, 1e-3, 10)
     assert status == DISCARD and max(times) < CALL_BOUND_S, times
     assert a.fmu.getBooleanStatus(TERMINATED)
+    a.free()
+
+
+def test_collapsed_internal_step_at_the_edge_of_the_domain_terminates(fmu_path):
+    """A soft end stop (k_stop = 1 N/m) lets valve 1 at +10 V push the leg to the end of its
+    length range (0.865 m) at t = 0.317 s; CVODE's step collapses to 1e-12 s there and it gives
+    up with a convergence failure, not a right-hand-side failure and before the domain indicator's
+    root: the collapse rule (docs/model.md 12) makes it terminal. Before: terminated false, so
+    fmpy.simulate_fmu would retry the step forever."""
+    a = CSInstance(fmu_path)
+    a.initialize(params={"k_stop": 1.0})
+    a.set_named({"u[1]": 10.0})
+    status, times, last_good = _step_until_discard(a, 0.01, 60)
+    assert status == DISCARD and max(times) < CALL_BOUND_S, times[-3:]
+    assert "leg[1].d = 0.865 m is outside the physical range" in a.texts()[-1], a.texts()[-1]
+    assert a.fmu.getBooleanStatus(TERMINATED)
+    assert a.fmu.getRealStatus(LAST_SUCCESSFUL_TIME) == pytest.approx(last_good)
     a.free()
 
 

@@ -15,7 +15,7 @@ OUT = Path(__file__).resolve().parent / "corpus"
 
 # op codes of fuzz_fmi.c's run() (code % 40)
 SETUP, ENTER_INIT, EXIT_INIT, TERMINATE, RESET = 2, 3, 4, 5, 6
-SET_REAL, GET_ALL, NEW_DISCRETE, ENTER_CONT = 7, 11, 14, 15
+SET_REAL, SET_INTEGER, GET_ALL, NEW_DISCRETE, ENTER_CONT = 7, 10, 11, 14, 15
 DO_STEP, DDX, GET_STATE, SET_STATE, SERIALIZE, DESERIALIZE, ROUND_TRIP, STATUS = 19, 22, 23, 25, 28, 29, 31, 32
 BURST = 36
 
@@ -41,7 +41,7 @@ def burst(rng, inst, n_steps, h_byte, volts=3.0, newtons=200.0):
 
 
 def cs_program(rng, inst=0):
-    p = [ENTER_INIT | 0, inst]           # odd code: the instance is created as Co-Simulation
+    p = [ENTER_INIT, inst]               # odd code: the instance is created as Co-Simulation
     p += [EXIT_INIT, inst]
     for _ in range(2):
         p += burst(rng, inst, 8, 0)                   # 8 steps of 1 ms
@@ -78,9 +78,10 @@ def main():
         "two_instances": (cs_program(rng, 0) + me_program(rng, 1)
                           + [GET_STATE, 0, 0, SET_STATE, 1, 0, SERIALIZE, 1, 2, 1, DESERIALIZE, 0, 5, 1]
                           + burst(rng, 0, 4, 0) + burst(rng, 1, 8, 9)),
-        # a 10 times faster valve (k_v = 5e-3) held fully open (u[1] = 10 V): the paper valve
+        # the paper valve (valveModel = 1), 10 times faster (k_v = 5e-3), held fully open (u[1] = 10 V): the paper valve
         # empties a chamber within the harness's 30 ms allowance (the edge of the domain)
         "fast_valve": ([SET_REAL, 0, 1] + [index["k_v"], 0, 9, *raw(5e-3)] + [index["u[1]"], 0, 9, *raw(10.0)]
+                       + [SET_INTEGER, 0] + ([index["valveModel"], 1, 1] if "valveModel" in index else [0, 0, 0])
                        + [ENTER_INIT | 0, 0, EXIT_INIT, 0]
                        + [DO_STEP, 0, 1, 149] * 2 + [STATUS, 0, 3, GET_ALL, 0]),
         # reset and initialise again with the state of before
