@@ -313,7 +313,9 @@ def test_work_budget_runs_out_with_a_curable_discard(fmu_path):
         a.step(1.0)
     dt = time.perf_counter() - t0
     assert e.value.status == DISCARD and "work budget exhausted" in a.texts()[-1], a.texts()[-1]
-    assert dt < 4 * CALL_BOUND_S, dt  # SP_MAX_STEPS_PER_CALL internal steps at ~50 us
+    # SP_MAX_STEPS_PER_CALL = 5000 internal steps: measured 1.1 s under load (load average 11 on
+    # 2 cores; bench/bench_budget.py), against minutes for the 1e7 steps asked for; loose bound
+    assert dt < 8.0, dt
     assert not a.fmu.getBooleanStatus(TERMINATED)
     a.step(1e-4)  # a smaller step is done (1000 steps of h_max)
     a.free()
