@@ -128,7 +128,7 @@ def test_non_finite_state_is_refused(inst):
     x[7] = float("nan")
     with pytest.raises(FMICallException):
         inst.set_states(x)
-    assert "state 7 is NaN" in inst.texts()[-1]
+    assert "state leg[2].x_pos_dot = nan is not finite; not applied" in inst.texts()[-1]
 
 
 @pytest.mark.parametrize("call", ["derivatives", "exit", "newDiscreteStates", "get_output"])
