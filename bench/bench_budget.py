@@ -7,6 +7,8 @@ their work budget (issue 13), on dist/StewartPneumatic.fmu:
   held valve : valve 1 at -10 V with the paper valve (valveModel = 1), 10 ms steps; the step
                across t = 0.2078 s (chamber p of leg 1 empties), restored and repeated
   1e7 N      : F_ext[3] = 1e7 N, 1 ms steps from rest: the second (chamber p of leg 6 empties)
+  soft stop  : k_stop = 1 N/m, valve 1 at +10 V (physical valve), 10 ms steps: the step in which
+               leg 1 reaches the end of its length range (the collapse rule, docs/model.md 12)
   budget     : cs.h_max = 1e-7 s, one 1 s step (asks for 1e7 internal steps; the budget stops it)
 Prints the median and the largest wall time per call (perf_counter; the machine's load counts)."""
 import argparse
@@ -54,6 +56,23 @@ def case_held_valve(repeat):
     return times, a.texts()[-1]
 
 
+def case_soft_stop(repeat):
+    a = CSInstance(FMU)
+    a.initialize(params={"k_stop": 1.0})
+    a.set_named({"u[1]": 10.0})
+    while True:
+        s = a.fmu.getFMUstate()
+        t, ok = timed_failure(a, 0.01)
+        if not ok:
+            break
+        a.time += 0.01
+    times = []
+    for _ in range(repeat):
+        a.fmu.setFMUstate(s)
+        times.append(timed_failure(a, 0.01)[0])
+    return times, a.texts()[-1]
+
+
 def case_force(repeat):
     a = CSInstance(FMU)
     _init(a)
@@ -83,7 +102,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=20)
     n = ap.parse_args().repeat
-    for name, fn, reps in [("held valve", case_held_valve, n), ("1e7 N", case_force, n), ("budget", case_budget, max(3, n // 5))]:
+    for name, fn, reps in [("held valve", case_held_valve, n), ("1e7 N", case_force, n), ("soft stop", case_soft_stop, n), ("budget", case_budget, max(3, n // 5))]:
         times, msg = fn(reps)
         print(f"{name:11s}: median {1e3 * statistics.median(times):7.1f} ms, max {1e3 * max(times):7.1f} ms "
               f"({reps} calls) | {msg[:160]}")

@@ -18,8 +18,8 @@ ERROR, DISCARD = 3, 2
 LAST_SUCCESSFUL_TIME, TERMINATED = 2, 3  # fmi2StatusKind
 
 # Wall time of one fmi2DoStep that runs into the edge of the domain. Design bound 50 ms; measured
-# 2-12 ms on the 2-core development machine under load (bench: `python bench/bench_budget.py`);
-# asserted 10x looser so that a loaded CI machine does not flake. Before the fix: 11-20 s.
+# (bench/bench_budget.py, load average 11 on the 2 cores) medians 1.4-21 ms, maxima 26-155 ms;
+# asserted 10x the design bound so that a loaded CI machine does not flake. Before: 11-20 s.
 CALL_BOUND_S = 0.5
 
 
