@@ -56,7 +56,7 @@ if(SP_FUZZ)
   set(SP_FUZZ_PHYSICS_FLAGS -fsanitize-coverage=inline-8bit-counters,pc-table)
 endif()
 
-# SUNDIALS, linked statically into the FMU. build_fmu.py passes SUNDIALS_ROOT, the prefix of our own
+# SUNDIALS (ARKODE and CVODE for Co-Simulation), linked statically into the FMU. build_fmu.py passes SUNDIALS_ROOT, the prefix of our own
 # static build from Debian's source package (tools/build_sundials.py), and then nothing else is
 # searched; without SUNDIALS_ROOT the system's libsundials-dev is used (standalone use of this file).
 set(SUNDIALS_ROOT "" CACHE PATH "Prefix of a static SUNDIALS 6.4.1 build (tools/build_sundials.py)")
@@ -66,7 +66,7 @@ if(SUNDIALS_ROOT)
   if(NOT EXISTS "${SUNDIALS_INCLUDE_DIR}/cvode/cvode.h")
     message(FATAL_ERROR "SUNDIALS_ROOT=${SUNDIALS_ROOT} has no include/cvode/cvode.h")
   endif()
-  foreach(lib sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
+  foreach(lib sundials_arkode sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
     if(NOT EXISTS "${SUNDIALS_ROOT}/lib/lib${lib}.a")
       message(FATAL_ERROR "SUNDIALS_ROOT=${SUNDIALS_ROOT} has no lib/lib${lib}.a")
     endif()
@@ -74,7 +74,7 @@ if(SUNDIALS_ROOT)
   endforeach()
 else()
   find_path(SUNDIALS_INCLUDE_DIR cvode/cvode.h REQUIRED)
-  foreach(lib sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
+  foreach(lib sundials_arkode sundials_cvode sundials_nvecserial sundials_sunlinsoldense sundials_sunmatrixdense)
     find_library(SUNDIALS_${lib} NAMES lib${lib}.a REQUIRED)
     list(APPEND SUNDIALS_LIBS ${SUNDIALS_${lib}})
   endforeach()

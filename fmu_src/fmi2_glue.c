@@ -57,7 +57,9 @@ typedef struct {
     SP_Msg ev_msg;
 
     int joint_excursion[SP_NLEGS], stop_excursion[SP_NLEGS];
-    SP_SolverParams solver; /* Co-Simulation: CVODE settings (tunable) */
+    SP_SolverParams solver; /* Co-Simulation: solver settings (tunable) */
+    int cs_method;          /* Co-Simulation: cs.method (SP_CSMethod, tunable) */
+    SP_Carry carry;         /* Co-Simulation: what a step hands to the next (integrator.h) */
 } State;
 
 typedef struct {
@@ -176,7 +178,9 @@ static void set_start_values(Instance *S) {
         if (v->kind == SP_VK_IPARAM) *(int *)((char *)&S->st.IP + v->pos) = (int)v->start;
         if (v->kind == SP_VK_SPARAM) *(double *)((char *)&S->st.solver + v->pos) = v->start;
         if (v->kind == SP_VK_INPUT) *(double *)((char *)&S->st.in + v->pos) = v->start;
+        if (v->kind == SP_VK_CSMETHOD) S->st.cs_method = (int)v->start;
     }
+    sp_carry_init(&S->st.carry);
     memset(S->st.x, 0, sizeof S->st.x);
     memset(&S->st.M, 0, sizeof S->st.M);
     S->st.fk.valid = 0;
@@ -289,7 +293,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (fmuType == fmi2CoSimulation) {
         SP_Msg msg;
         if (sp_integrator_new(&S->integ, &msg) != SP_OK) {
-            if (logger) logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: could not set up CVODE");
+            if (logger) logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: could not set up the integrator");
             free(nm);
             free(S);
             return NULL;
@@ -474,7 +478,12 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     BEGIN("fmi2GetInteger", MODE_AFTER_INST)
     if (nvr > 0 && (!vr || !value)) return fail(S, fmi2Error, "fmi2GetInteger", "NULL argument");
     for (size_t k = 0; k < nvr; k++) {
-        const SP_Var *v = find_kind(S, "fmi2GetInteger", vr[k], SP_VK_IPARAM, "Integer");
+        const SP_Var *v = find_var(vr[k]);
+        if (v && v->kind == SP_VK_CSMETHOD) {
+            value[k] = S->st.cs_method;
+            continue;
+        }
+        v = find_kind(S, "fmi2GetInteger", vr[k], SP_VK_IPARAM, "Integer");
         if (!v) return fmi2Error;
         value[k] = *(const int *)((const char *)&S->st.IP + v->pos);
     }
@@ -484,15 +493,29 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     BEGIN("fmi2SetInteger", MODE_SETTABLE)
     if (nvr > 0 && (!vr || !value)) return fail(S, fmi2Error, "fmi2SetInteger", "NULL argument");
+    int n_fixed = 0;
     for (size_t k = 0; k < nvr; k++) {
-        const SP_Var *v = find_kind(S, "fmi2SetInteger", vr[k], SP_VK_IPARAM, "Integer parameter");
+        const SP_Var *v = find_var(vr[k]);
+        if (v && v->kind == SP_VK_CSMETHOD) { /* tunable: also between communication steps */
+            if (!(value[k] >= SP_CS_METHOD_MIN && value[k] <= SP_CS_METHOD_MAX))
+                return fail(S, fmi2Error, "fmi2SetInteger",
+                            "invalid parameter cs.method: %d is not 1 (auto), 2 (explicit), 3 (implicit) or 4 (bdf); not applied",
+                            value[k]);
+            continue;
+        }
+        n_fixed++;
+        v = find_kind(S, "fmi2SetInteger", vr[k], SP_VK_IPARAM, "Integer parameter");
         if (!v) return fmi2Error;
         if (!(S->st.mode & (MODE_INSTANTIATED | MODE_INIT)))
             return fail(S, fmi2Error, "fmi2SetInteger",
                         "%s is a fixed parameter: it can only be set before initialization ends", v->name);
     }
-    for (size_t k = 0; k < nvr; k++) *(int *)((char *)&S->st.IP + find_var(vr[k])->pos) = value[k];
-    if (nvr > 0) {
+    for (size_t k = 0; k < nvr; k++) {
+        const SP_Var *v = find_var(vr[k]);
+        if (v->kind == SP_VK_CSMETHOD) S->st.cs_method = value[k];
+        else *(int *)((char *)&S->st.IP + v->pos) = value[k];
+    }
+    if (n_fixed > 0) {
         S->st.ev_valid = 0;
         S->st.init_valid = 0;
     }
@@ -548,7 +571,10 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
  * initialisation applies to it (check_state): the checksum only guards against accidents. */
 
 #define FMUSTATE_MAGIC 0x53504653u /* "SPFS" */
-#define FMUSTATE_VERSION 3u /* 3: interface and sizes, fields checked; 2: valveModel */
+/* version 2: valveModel; version 3 (issue 9): + cs.method and the Co-Simulation integrator's
+ * carry; version 3 (issue 13): + the interface and the sizes, fields checked; version 4: both.
+ * Older buffers are refused with a message naming both versions. */
+#define FMUSTATE_VERSION 4u
 #define FMUSTATE_HEADER 40u
 
 typedef struct {
@@ -599,13 +625,8 @@ static fmi2Status check_state(Instance *S, const State *st, const char *fn) {
     if (!is_flag(st->init_valid) || (m == MODE_INSTANTIATED && st->init_valid) || (initialised && !st->init_valid))
         return fail(S, fmi2Error, fn, "FMU state refused: initialisation flag %d does not fit mode %s",
                     st->init_valid, mode_name(st->mode));
+    if (sp_check_modes(&st->M, &msg) != 0) return fail(S, fmi2Error, fn, "FMU state refused: %s", msg.text);
     for (int i = 0; i < SP_NLEGS; i++) {
-        if (!(st->M.slip[i] >= -1 && st->M.slip[i] <= 1))
-            return fail(S, fmi2Error, fn, "FMU state refused: piston mode of leg %d is %d, not -1, 0 or +1", i + 1,
-                        st->M.slip[i]);
-        if (!is_flag(st->M.lower[i]) || !is_flag(st->M.upper[i]))
-            return fail(S, fmi2Error, fn, "FMU state refused: end-stop contact flags of leg %d are %d, %d, not 0 or 1",
-                        i + 1, st->M.lower[i], st->M.upper[i]);
         if (!is_flag(st->joint_excursion[i]) || !is_flag(st->stop_excursion[i]))
             return fail(S, fmi2Error, fn, "FMU state refused: warning flags of leg %d are %d, %d, not 0 or 1", i + 1,
                         st->joint_excursion[i], st->stop_excursion[i]);
@@ -618,6 +639,9 @@ static fmi2Status check_state(Instance *S, const State *st, const char *fn) {
         if (!isfinite(st->fk.pose[k]))
             return fail(S, fmi2Error, fn, "FMU state refused: forward-kinematics warm start pose[%d] = %g is not finite",
                         k, st->fk.pose[k]);
+    /* the Co-Simulation method and its carry (also kept, unused, by a Model Exchange instance) */
+    if (sp_check_carry(st->cs_method, &st->carry, &msg) != 0)
+        return fail(S, fmi2Error, fn, "FMU state refused: %s", msg.text);
     return fmi2OK;
 }
 
@@ -738,6 +762,24 @@ static void fields(Bytes *b, State *st, int dir) {
     I32(st->init_valid);
     double *ps = (double *)&st->solver;
     for (size_t k = 0; k < N_SOLVER_DOUBLES; k++) F64(ps[k]);
+    /* the Co-Simulation method and what a step hands to the next */
+    I32(st->cs_method);
+    F64(st->carry.h_next);
+    I32(st->carry.active);
+    I32(st->carry.hold);
+    I32(st->carry.expl_rhs);
+    I32(st->carry.backoff);
+    I32(st->carry.jac_valid);
+    int jac_age = (int)st->carry.jac_age;
+    I32(jac_age);
+    st->carry.jac_age = jac_age;
+    for (int i = 0; i < SP_NLEGS; i++) {
+        I32(st->carry.jac_modes.slip[i]);
+        I32(st->carry.jac_modes.lower[i]);
+        I32(st->carry.jac_modes.upper[i]);
+    }
+    if (st->carry.jac_valid == 1) /* the cached Jacobian, only if there is one */
+        for (int k = 0; k < SP_NSTATES * SP_NSTATES; k++) F64(st->carry.J[k]);
 #undef F64
 #undef I32
 }
@@ -938,6 +980,15 @@ static void log_change(void *ctx, double t, const SP_ModeChange *ch) {
             ch->leg + 1, KIND[ch->kind], ch->F_app);
 }
 
+/* Logs a switch of method under cs.method = auto (logEvents). */
+static void log_switch(void *ctx, double t, int to, long rhs_evals) {
+    log_msg((Instance *)ctx, fmi2OK, LOG_EVENTS,
+            to == SP_CS_IMPLICIT
+                ? "t = %.9g s: cs.method auto switches to implicit (the explicit step needed %ld model evaluations)"
+                : "t = %.9g s: cs.method auto switches back to explicit (after %ld model evaluations in the last implicit step)",
+            t, rhs_evals);
+}
+
 /* ---- Model Exchange ---------------------------------------------------------------------- */
 
 fmi2Status fmi2EnterEventMode(fmi2Component c) {
@@ -1067,16 +1118,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     if (!(isfinite(t + h) && t + h > S->st.time))
         return fail(S, fmi2Error, fn, "communicationStepSize %g does not advance the time %.17g", h, S->st.time);
     SP_ModelRef m = {&S->st.P, &S->st.IP, &S->st.G, &S->st.in, &S->st.M, &S->st.fk, SP_STATE_NOMINALS,
-                     log_change, S};
+                     log_change, S, log_switch};
     if (S->terminated)
         return fail(S, fmi2Discard, fn, "the simulation ended at t = %.9g s (the end of the model's domain, "
                     "logged then; fmi2Terminated is true): call fmi2Terminate, or set an earlier FMU state", S->st.time);
     SP_Msg msg;
-    SP_WorkBudget budget;
     SP_StepInfo info;
-    sp_work_budget(&S->st.P, &S->st.solver, t + h - S->st.time, &budget);
+    SP_MethodParams mp = {S->st.cs_method, {0, 0.0}};
+    sp_work_budget(&S->st.P, &S->st.solver, t + h - S->st.time, &mp.budget);
+    const SP_Eval *ev0 = (S->st.ev_valid && S->st.ev_status == SP_OK) ? &S->st.ev : NULL;
     const State before = S->st;
-    SP_Status ist = sp_integrate(S->integ, &m, &S->st.solver, &budget, S->st.x, S->st.time, t + h, &info, &msg);
+    SP_Status ist = sp_integrate(S->integ, &m, &S->st.solver, &mp, &S->st.carry, ev0, S->st.x, S->st.time, t + h,
+                                 &info, &msg);
     if (ist == SP_END) {
         S->terminated = 1; /* no smaller step cures it: a master must stop (docs/model.md 11, 12) */
         return fail(S, fmi2Discard, fn, "the simulation ends at t = %.9g s, the last successful time "
@@ -1086,7 +1139,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         return fail(S, fmi2Discard, fn, "step from t = %.9g s by %g s not done, the FMU stays at t = %.9g s: %s",
                     S->st.time, h, S->st.time, msg.text);
     S->st.time = t + h;
-    S->st.ev_valid = 0;
+    /* at rest nothing changed: a valid evaluation stays valid (same x, modes, inputs) */
+    if (!info.at_rest) S->st.ev_valid = 0;
     fmi2Status st = ensure_eval(S, fn);
     if (st != fmi2OK) { /* the end point cannot be evaluated: stay at the start of the step */
         S->st = before;
@@ -1157,4 +1211,14 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     (void)s;
     (void)value;
     return fmi2Discard;
+}
+
+/* Work counters of a Co-Simulation instance's integrator, for the benchmarks (bench/): not an
+ * FMI function and not exported from the FMU (hidden visibility); 0 on success. */
+int sp_glue_cs_stats(fmi2Component c, SP_IntStats *s);
+int sp_glue_cs_stats(fmi2Component c, SP_IntStats *s) {
+    Instance *S = (Instance *)c;
+    if (!S || !S->integ || !s) return 1;
+    sp_integrator_stats(S->integ, s);
+    return 0;
 }

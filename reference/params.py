@@ -70,8 +70,8 @@ def load_params(md_path=None, **overrides):
     Overrides use the exact XML names (``load_params(**{'pose0.z': 0.65})``); as a convenience the
     identifier alias with non-word characters replaced by '_' is accepted too
     (``load_params(pose0_z=0.65, c_B_3=0.02)``).  Unknown names raise KeyError.  Integer
-    parameters (``frictionModel``) must get integral values inside the XML's min/max.
-    ``frictionModel`` defaults to 2 (stick-slip, docs/model.md s. 7) if the XML lacks it.
+    parameters (``frictionModel``, ``valveModel``) must get integral values inside the XML's
+    min/max.  ``frictionModel`` defaults to 2 (stick-slip, docs/model.md s. 7) if the XML lacks it.
     """
     params = {}
     limits = {}
@@ -81,7 +81,7 @@ def load_params(md_path=None, **overrides):
         name, typ = v["name"], v.get("type")
         if typ == "Real":
             params[name] = float(v["start"])
-        elif typ == "Integer":
+        elif typ in ("Integer", "Enumeration"):  # Enumeration: cs.method (the FMU's CS solver)
             params[name] = _as_int(name, v["start"])
             limits[name] = (int(v["min"]) if "min" in v else None,
                             int(v["max"]) if "max" in v else None)

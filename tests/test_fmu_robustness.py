@@ -223,11 +223,13 @@ def test_forged_field_of_a_serialized_state_is_refused_naming_it(fmu_path, name,
 def test_old_format_version_is_refused_naming_the_versions(fmu_path):
     a = _cs_running(fmu_path)
     buf = StateBuffer(a.fmu.serializeFMUstate(a.fmu.getFMUstate()))
-    for old in (1, 2):  # 1: before valveModel; 2: before the interface and the sizes were recorded
+    # 1: before valveModel; 2: before the integrator carry (issue 9) and the interface and sizes
+    # (issue 13); 3: either of the two alone
+    for old in (1, 2, 3):
         buf.set_i32(4, old)
         with pytest.raises(FMICallException):
             a.fmu.deSerializeFMUstate(buf.sealed())
-        assert f"format version {old} is not supported (this FMU reads and writes version 3 only)" in a.texts()[-1]
+        assert f"format version {old} is not supported (this FMU reads and writes version 4 only)" in a.texts()[-1]
     a.free()
 
 

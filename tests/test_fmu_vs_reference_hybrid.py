@@ -38,11 +38,12 @@ def _compare_events(a, b, dt_bound):
 
 
 def test_breakaway_time_agrees_with_reference_and_analytic():
-    P = ref.load_params()
+    # the analytic breakaway time holds for the paper's ideal valve k_v V (valveModel = 1)
+    P = ref.load_params(valveModel=1)
     t = np.round(np.arange(0.0, 0.35 + DT / 2, DT), 12)
     U = np.zeros((len(t), 12))
     U[:, 0] = np.where(t >= 0.1, 2.0 * (t - 0.1), 0.0)
-    a = simulate_held(t, U, ["leg[1].x_pos"], rtol=1e-9)
+    a = simulate_held(t, U, ["leg[1].x_pos"], start_values={"valveModel": 1}, rtol=1e-9)
     b = ref.simulate(P, t, U, rtol=1e-9)
     ea, eb = fmu_events(a["events"]), list(b["events"])
     assert [e[1:] for e in ea] == [e[1:] for e in eb] == [(1, "breakaway")]
@@ -124,10 +125,10 @@ def test_event_indicators_match_reference(fmu_path):
         u = rng.uniform(-5, 5, 6)
         inst.set_named(dict(zip(INPUT_NAMES, [*u, 0, 0, 0, 0, 0, 0])))
         inst.set_states(x)
-        zc = (ctypes.c_double * 18)()
-        inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 18)
-        z = np.array(zc)
-        zr = ref.event_indicators(P, x, u, (0, 0, 0), (0, 0, 0), modes)
+        zc = (ctypes.c_double * 19)()       # 18 of the modes, then z_dom (compared in
+        inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 19)   # test_fmu_vs_reference_valve)
+        z = np.array(zc)[:18]
+        zr = ref.event_indicators(P, x, u, (0, 0, 0), (0, 0, 0), modes)[:18]
         for k in range(3):
             scale = np.max(np.abs(zr[k::3]))
             assert np.max(np.abs(z[k::3] - zr[k::3])) <= 1e-9 * scale, (k, z[k::3], zr[k::3])

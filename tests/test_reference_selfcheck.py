@@ -52,11 +52,12 @@ def random_pose(rng):
 def test_params_are_the_xml_defaults():
     root = ET.parse(MD).getroot()
     # Real parameters parse with float(), Integer ones (frictionModel) with int()
-    conv = {"Real": float, "Integer": int}
+    conv = {"Real": float, "Integer": int, "Enumeration": int}
     xml = {sv.get("name"): conv[next(iter(sv)).tag](next(iter(sv)).get("start"))
            for sv in root.iter("ScalarVariable") if sv.get("causality") == "parameter"}
     p = ref.load_params()
     assert p == xml                                    # exact: same strings parsed by float()
+    assert type(p["valveModel"]) is int and p["valveModel"] == 2      # model.md s. 8: default 2
     q = ref.load_params(**{"pose0.z": 0.65}, c_B_3=0.01)
     assert q["pose0.z"] == 0.65 and q["c_B[3]"] == 0.01 and q["r_A"] == xml["r_A"]
     with pytest.raises(KeyError):
@@ -431,8 +432,10 @@ def test_friction_smooth_model(P0):
         assert abs(legs.friction_slope(P0, vv) - fd) <= 1e-5 * abs(fd)
 
 
-def test_pneumatics_is_eq61(P0):
-    """p_d_dot = (a - b) x_pos_dot + (c - d) V with eq. 61's a, b, c, d (exact to rounding)."""
+def test_pneumatics_is_eq61():
+    """valveModel = 1 (the paper's ideal source): p_d_dot = (a - b) x_pos_dot + (c - d) V with
+    eq. 61's a, b, c, d (exact to rounding)."""
+    P0 = ref.load_params(valveModel=1)
     rng = np.random.default_rng(12)
     g1, A, K = P0["gamma1"], P0["A_pn"], P0["k_v"] * P0["gamma1"] * P0["R_g"] * P0["T_s"]
     for _ in range(10):
@@ -497,9 +500,21 @@ def test_initial_state_unreachable_names_the_leg():
 def test_domain_errors(P0):
     x0 = ref.initial_state(P0)
     x = x0.copy()
-    x[5 * 2 + 0] = 2.1 * P0["p_m"]                 # leg 3: p_n = p_m - p_d/2 < 0
+    x[5 * 2 + 0] = 2 * (P0["p_m"] + 1.01 * P0["p_atm"])   # leg 3: p_n = -1.01 p_atm
     with pytest.raises(ref.ModelDomainError, match="leg 3"):
         ref.derivatives(P0, x, np.zeros(6))
+    # between -p_atm and p_floor: the continuous extension is evaluated (model.md s. 11), the
+    # orifice sees choked inflow from the supply and from the atmosphere (8.1: r <= 0 <= b_cr)
+    x[5 * 2 + 0] = 2 * (P0["p_m"] + 0.05 * P0["p_atm"])   # p_n = -0.05 p_atm
+    for u3 in (-10.0, 10.0):
+        u = np.zeros(6)
+        u[2] = u3
+        assert np.all(np.isfinite(ref.derivatives(P0, x, u)))
+    mp, mn, _ = legs.mass_flows(P0, x[10], -10.0)
+    K = ref.valve.conductance_K(P0)
+    assert mn == K * P0["p_s"] and mp < 0      # V < 0: n fed from the supply, choked
+    mp, mn, _ = legs.mass_flows(P0, x[10], 10.0)
+    assert mn == K * P0["p_atm"]               # V > 0: n "exhausts" to atmosphere: choked inflow
     x = x0.copy()
     x[5 * 4 + 3] = P0["d_max"] + 0.1               # leg 5 beyond the allowed length
     with pytest.raises(ref.ModelDomainError, match="leg 5"):
@@ -557,7 +572,8 @@ def test_simulate_valve_step_and_tolerance_convergence(P0):
     inputs[:, 0] = 2.0
     r1 = ref.simulate(P0, t, inputs, rtol=1e-8)
     r2 = ref.simulate(P0, t, inputs, rtol=1e-10)
-    assert set(r1) == {"t", "x", "events", "n_events"} | set(ref.output_names())
+    assert set(r1) >= {"t", "x", "events", "n_events", "terminated", "t_stop", "reason"} | set(ref.output_names())
+    assert r1["terminated"] is False and r1["reason"] is None and r1["t_stop"] == t[-1]
     assert r1["x"].shape == (4, 30) and np.all(r1["t"] == t)
     assert r1["leg[1].p_p"][-1] > r1["leg[1].p_p"][0] + 1e3
     assert r1["leg[1].d"][-1] > r1["leg[1].d"][0] + 1e-5
