@@ -31,7 +31,7 @@ def _fnv1a(data):
 
 
 class StateBuffer:
-    """A serialized FMU state as the FMU writes it (fmi2_glue.c, format versions 1 to 3), with
+    """A serialized FMU state as the FMU writes it (fmi2_glue.c, format versions 1 to 4), with
     the offsets of its fields, to forge one field and re-seal the checksum as a hostile host
     could (the format is documented in the sources)."""
 
@@ -41,13 +41,18 @@ class StateBuffer:
         if self.version in (1, 2):  # magic, version, length, n_params, n_states, type (2: + valveModel)
             n_par, n_x = struct.unpack_from("<II", self.b, 12)
             n_ipar, n_in, n_legs, hdr = self.version, 12, 6, 24
-        else:  # 3: magic, version, length, type, sizes (params, int params, inputs, states, legs, solver)
-            n_par, n_ipar, n_in, n_x, n_legs, _ = struct.unpack_from("<6I", self.b, 16)
+        else:  # 3, 4: magic, version, length, type, sizes (params, int params, inputs, states, legs, solver)
+            n_par, n_ipar, n_in, n_x, n_legs, n_sol = struct.unpack_from("<6I", self.b, 16)
             hdr = 40
         o, self.off = hdr, {}
-        for name, size in [("mode", 4), ("time", 8), ("params", 8 * n_par), ("int_params", 4 * n_ipar),
-                           ("inputs", 8 * n_in), ("legs", 20 * n_legs), ("x", 8 * n_x), ("fk_pose", 48),
-                           ("fk_valid", 4), ("init_valid", 4)]:
+        layout = [("mode", 4), ("time", 8), ("params", 8 * n_par), ("int_params", 4 * n_ipar),
+                  ("inputs", 8 * n_in), ("legs", 20 * n_legs), ("x", 8 * n_x), ("fk_pose", 48),
+                  ("fk_valid", 4), ("init_valid", 4)]
+        if self.version == 4:  # + the solver parameters, cs.method and the integrator's carry
+            layout += [("solver", 8 * n_sol), ("cs_method", 4), ("h_next", 8), ("active", 4), ("hold", 4),
+                       ("expl_rhs", 4), ("backoff", 4), ("jac_valid", 4), ("jac_age", 4),
+                       ("jac_modes", 12 * n_legs), ("J", 8 * n_x * n_x)]
+        for name, size in layout:
             self.off[name] = o
             o += size
         self.n = {"params": n_par, "inputs": n_in}
@@ -210,6 +215,65 @@ def test_forged_field_of_a_serialized_state_is_refused_naming_it(fmu_path, name,
     # field's, not the checksum's)
     a.fmu.setFMUstate(a.fmu.deSerializeFMUstate(StateBuffer(blob).sealed()))
     buf = StateBuffer(blob)
+    forge(buf, a)
+    with pytest.raises(FMICallException) as e:
+        a.fmu.deSerializeFMUstate(buf.sealed())
+    assert e.value.status == ERROR
+    msg = a.texts()[-1]
+    assert msg.startswith("fmi2DeSerializeFMUstate: FMU state refused: ") and needle in msg, msg
+    a.step(1e-3)  # the instance is unchanged and usable
+    a.free()
+
+
+def _set_field(name, value, f64=False):
+    def forge(buf, a):
+        (buf.set_f64 if f64 else buf.set_i32)(buf.off[name], value)
+    return forge
+
+
+def _forge_jac_flag(buf, flag):
+    """The Jacobian's flag forged, its entries (read only when the flag is 1) cut out and the
+    length patched, so that the buffer is consistent but for the flag."""
+    buf.set_i32(buf.off["jac_valid"], flag)
+    del buf.b[buf.off["J"]:buf.off["J"] + 8 * 30 * 30]
+    struct.pack_into("<I", buf.b, 8, len(buf.b))
+
+
+# the Co-Simulation method and the integrator's carry (issue 9's fields, in format version 4)
+FORGED_CARRY = [
+    ("cs.method 9", "auto", _set_field("cs_method", 9), "cs.method 9 is not one of 1..4"),
+    ("NaN carried step", "auto", _set_field("h_next", float("nan"), True),
+     "the carried step size nan is not finite and >= 0"),
+    ("negative carried step", "explicit", _set_field("h_next", -1e-3, True),
+     "the carried step size -0.001 is not finite and >= 0"),
+    ("auto active method 4", "auto", _set_field("active", 4), "auto's active method 4 is not 0, 2"),
+    ("auto hold 51", "auto", _set_field("hold", 51), "auto's state (hold 51,"),
+    ("auto backoff 7", "auto", _set_field("backoff", 7), "backoff 7) is out of range"),
+    ("Jacobian flag 2", "implicit", lambda b, a: _forge_jac_flag(b, 2), "the cached Jacobian's flag 2"),
+    ("Jacobian mode 3", "implicit", _set_field("jac_modes", 3),
+     "the modes of the cached Jacobian: piston mode of leg 1 is 3"),
+    ("NaN Jacobian entry", "implicit", lambda b, a: b.set_f64(b.off["J"] + 8 * 31, float("nan")),
+     "the cached Jacobian's entry (2, 2) = nan is not finite"),
+]
+
+
+@pytest.mark.parametrize("name,method,forge,needle", FORGED_CARRY, ids=[f[0] for f in FORGED_CARRY])
+def test_forged_carry_of_a_serialized_state_is_refused_naming_it(fmu_path, name, method, forge, needle):
+    """The integrator's carry is checked field by field like the rest (sp_check_carry): the
+    method, auto's state within the ranges its rule produces, a finite non-negative carried step,
+    the Jacobian's flag, its modes and finite entries."""
+    a = CSInstance(fmu_path)
+    a.initialize(int_params={"cs.method": {"auto": 1, "explicit": 2, "implicit": 3}[method]})
+    a.set_named({"u[1]": 0.5, "u[2]": -1.5})
+    for _ in range(20):
+        a.step(1e-3)
+    blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
+    buf = StateBuffer(blob)
+    assert buf.version == 4
+    if method == "implicit":  # there is a cached Jacobian to forge
+        assert struct.unpack_from("<i", buf.b, buf.off["jac_valid"])[0] == 1
+        assert len(buf.b) == buf.off["J"] + 8 * 30 * 30 + 4
+    a.fmu.setFMUstate(a.fmu.deSerializeFMUstate(buf.sealed()))  # control: unchanged is accepted
     forge(buf, a)
     with pytest.raises(FMICallException) as e:
         a.fmu.deSerializeFMUstate(buf.sealed())
