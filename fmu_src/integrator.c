@@ -17,6 +17,14 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #define SP_MAX_EVENTS_PER_STEP 10000 /* beyond this a communication step is a Zeno cascade */
+/* internal step size, in units of the fastest time scale, below which a failure is terminal */
+#define SP_H_COLLAPSE 1e-6
+/* run_method's failures besides SUNDIALS' own flags */
+#define RUN_SETUP (-100)    /* the method could not be created */
+#define RUN_SETTINGS (-101) /* it rejected the solver settings */
+#define RUN_RHS_END (-200)  /* the model cannot be evaluated even with the method's smallest steps */
+#define RUN_BUDGET (-300)   /* the work budget is used up */
+#define RUN_COLLAPSE (-400) /* the model failed and the step collapsed below h_collapse */
 
 /* The explicit pair and the implicit table (ARKODE's built-in Butcher tables). */
 #define SP_ERK_TABLE ARKODE_BOGACKI_SHAMPINE_4_2_3
@@ -42,6 +50,11 @@
 #define SP_AUTO_MAX_RHS 60
 #define SP_AUTO_HOLD 50
 #define SP_AUTO_MAX_BACKOFF 6
+/* auto, explicit active: the explicit method may use at most this share of a call's work budget;
+ * beyond it the step is stiffness-bound beyond doubt, and the implicit method finishes it from
+ * the last explicit step with the rest of the budget (the switch rule above then makes implicit
+ * the method of the next steps). */
+#define SP_AUTO_EXPLICIT_SHARE 0.5
 
 struct SP_Integrator {
     SUNContext ctx;
@@ -57,6 +70,10 @@ struct SP_Integrator {
     SP_Eval ev;
     SP_Status rhs_status;
     SP_Msg rhs_msg;
+    int rhs_failed;      /* the right-hand side failed at least once in this call */
+    int rhs_failed_step; /* ... in the current internal step */
+    SP_Msg rhs_fail_msg; /* why, the last time */
+    double h_fail;       /* the internal step size at the last failure or collapse */
     char sun_msg[256];
     SP_IntStats stats;
 };
@@ -67,7 +84,12 @@ static int rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
     const SP_ModelRef *m = I->m;
     I->stats.rhs++;
     I->rhs_status = sp_eval_rhs(m->P, m->IP, m->G, m->M, m->in, NV_DATA_S(y), m->fk, &I->ev, &I->rhs_msg);
-    if (I->rhs_status != SP_OK) return 1; /* recoverable: the method retries with a smaller step */
+    if (I->rhs_status != SP_OK) { /* recoverable: the method retries with a smaller step */
+        I->rhs_failed = 1;
+        I->rhs_failed_step = 1;
+        I->rhs_fail_msg = I->rhs_msg;
+        return 1;
+    }
     memcpy(NV_DATA_S(ydot), I->ev.dx, sizeof I->ev.dx);
     return 0;
 }
@@ -149,6 +171,46 @@ static void on_error(int code, const char *module, const char *function, char *m
 }
 
 void sp_carry_init(SP_Carry *c) { memset(c, 0, sizeof *c); }
+
+int sp_check_carry(int method, const SP_Carry *c, SP_Msg *msg) {
+    SP_Msg why;
+    if (!(method >= SP_CS_METHOD_MIN && method <= SP_CS_METHOD_MAX))
+        snprintf(msg->text, sizeof msg->text, "cs.method %d is not one of %d..%d", method, SP_CS_METHOD_MIN,
+                 SP_CS_METHOD_MAX);
+    else if (!(c->h_next >= 0 && isfinite(c->h_next)))
+        snprintf(msg->text, sizeof msg->text, "the carried step size %g is not finite and >= 0", c->h_next);
+    else if (!(c->active == 0 || c->active == SP_CS_EXPLICIT || c->active == SP_CS_IMPLICIT))
+        snprintf(msg->text, sizeof msg->text, "auto's active method %d is not 0, %d (explicit) or %d (implicit)",
+                 c->active, SP_CS_EXPLICIT, SP_CS_IMPLICIT);
+    else if (!(c->hold >= 0 && c->hold <= SP_AUTO_HOLD) || c->expl_rhs < 0 ||
+             !(c->backoff >= 0 && c->backoff <= SP_AUTO_MAX_BACKOFF))
+        snprintf(msg->text, sizeof msg->text,
+                 "auto's state (hold %d, explicit evaluations %d, backoff %d) is out of range (0..%d, >= 0, 0..%d)",
+                 c->hold, c->expl_rhs, c->backoff, SP_AUTO_HOLD, SP_AUTO_MAX_BACKOFF);
+    else if (!(c->jac_valid == 0 || c->jac_valid == 1) || c->jac_age < 0)
+        snprintf(msg->text, sizeof msg->text, "the cached Jacobian's flag %d or age %ld is invalid", c->jac_valid,
+                 c->jac_age);
+    else if (c->jac_valid && sp_check_modes(&c->jac_modes, &why) != 0)
+        snprintf(msg->text, sizeof msg->text, "the modes of the cached Jacobian: %.400s", why.text);
+    else {
+        for (int k = 0; c->jac_valid && k < SP_NSTATES * SP_NSTATES; k++)
+            if (!isfinite(c->J[k])) {
+                snprintf(msg->text, sizeof msg->text, "the cached Jacobian's entry (%d, %d) = %g is not finite",
+                         k % SP_NSTATES + 1, k / SP_NSTATES + 1, c->J[k]);
+                return -1;
+            }
+        return 0;
+    }
+    return -1;
+}
+
+void sp_work_budget(const SP_Params *P, const SP_SolverParams *sp, double h, SP_WorkBudget *budget) {
+    const double tau = sp_fastest_time_scale(P);
+    double n = SP_MIN_STEPS_PER_CALL + SP_STEPS_PER_TAU * h / tau;
+    if (sp->h_max > 0) n += h / sp->h_max;
+    budget->max_steps = n < SP_MAX_STEPS_PER_CALL ? (long)ceil(n) : SP_MAX_STEPS_PER_CALL;
+    budget->h_collapse = SP_H_COLLAPSE * tau;
+}
 
 SP_Status sp_integrator_new(SP_Integrator **out, SP_Msg *msg) {
     SP_Integrator *I = (SP_Integrator *)calloc(1, sizeof *I);
@@ -236,74 +298,107 @@ void sp_integrator_free(SP_Integrator *I) {
 
 void sp_integrator_stats(const SP_Integrator *I, SP_IntStats *s) { *s = I->stats; }
 
-/* ARKODE's failures of the model function: -200 (the model cannot be evaluated) */
-static int ark_flag(const SP_Integrator *I, int flag) {
-    if (flag < 0 && I->rhs_status != SP_OK &&
-        (flag == ARK_RHSFUNC_FAIL || flag == ARK_FIRST_RHSFUNC_ERR || flag == ARK_REPTD_RHSFUNC_ERR ||
-         flag == ARK_UNREC_RHSFUNC_ERR || flag == ARK_RTFUNC_FAIL))
-        return -200;
+/* Is flag a failure of the model function (SUNDIALS' flags for it, CVODE's and ARKODE's)? */
+static int rhs_failure(const SP_Integrator *I, int method, int flag) {
+    if (flag >= 0 || I->rhs_status == SP_OK) return 0;
+    if (method == SP_CS_BDF)
+        return flag == CV_RHSFUNC_FAIL || flag == CV_FIRST_RHSFUNC_ERR || flag == CV_REPTD_RHSFUNC_ERR ||
+               flag == CV_UNREC_RHSFUNC_ERR || flag == CV_RTFUNC_FAIL;
+    return flag == ARK_RHSFUNC_FAIL || flag == ARK_FIRST_RHSFUNC_ERR || flag == ARK_REPTD_RHSFUNC_ERR ||
+           flag == ARK_UNREC_RHSFUNC_ERR || flag == ARK_RTFUNC_FAIL;
+}
+
+/* One internal step of the method (ONE_STEP mode: CVODE and ARKODE return after every step,
+ * at the stop time t1 or at a root); *h_cur: the step size it would try next, *h_last: the one
+ * it took. CV_ROOT_RETURN == ARK_ROOT_RETURN == 2, CV_TSTOP_RETURN == ARK_TSTOP_RETURN == 1. */
+static int one_step(SP_Integrator *I, int method, double t1, realtype *tr, realtype *h_cur, realtype *h_last) {
+    int flag;
+    if (method == SP_CS_BDF) {
+        flag = CVode(I->cvode, t1, I->y, tr, CV_ONE_STEP);
+        CVodeGetCurrentStep(I->cvode, h_cur);
+        CVodeGetLastStep(I->cvode, h_last);
+    } else if (method == SP_CS_EXPLICIT) {
+        flag = ERKStepEvolve(I->erk, t1, I->y, tr, ARK_ONE_STEP);
+        ERKStepGetCurrentStep(I->erk, h_cur);
+        ERKStepGetLastStep(I->erk, h_last);
+    } else {
+        flag = ARKStepEvolve(I->ark, t1, I->y, tr, ARK_ONE_STEP);
+        ARKStepGetCurrentStep(I->ark, h_cur);
+        ARKStepGetLastStep(I->ark, h_last);
+    }
     return flag;
 }
 
-/* One integration run of a method from (t, y) towards t1, stopping at the first root:
- * returns the SUNDIALS flag (< 0: failure; a root: 2; t1 reached: otherwise) and the time
- * reached; *nst counts the internal steps, *h_last the step size the method proposes next. */
-static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, double t, double t1, double h0,
-                      long budget, double *tret, long *nst, double *h_last) {
-    int flag;
+/* One integration run of a method from (t, y) towards t1, stopping at the first root, one
+ * internal step at a time so that the work budget (at most `budget` steps) is counted here and
+ * a collapse of the step size is seen at once. Returns a RUN_* failure, another SUNDIALS
+ * failure (< 0), 2 at a root, otherwise t1 reached; the time reached; *nst counts the internal
+ * steps, *h_next the step size the method proposes next. I->h_fail: the step size at a failure. */
+static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, const SP_WorkBudget *wb,
+                      double t, double t1, double h0, long budget, double *tret, long *nst, double *h_next) {
+    int flag = 0;
     long n = 0;
-    realtype tr = t, hl = 0.0;
+    realtype tr = t, hc = 0.0, hl = 0.0;
     double hmax = sp->h_max > 0 ? sp->h_max : 0.0;
     if (method == SP_CS_BDF) {
-        if (!ensure_cvode(I)) return -100;
+        if (!ensure_cvode(I)) return RUN_SETUP;
         if (CVodeReInit(I->cvode, t, I->y) != CV_SUCCESS ||
             CVodeSVtolerances(I->cvode, sp->rtol, I->abstol) != CV_SUCCESS ||
-            CVodeSetMaxStep(I->cvode, hmax) != CV_SUCCESS || CVodeSetStopTime(I->cvode, t1) != CV_SUCCESS ||
-            CVodeSetMaxNumSteps(I->cvode, budget) != CV_SUCCESS)
-            return -101;
-        flag = CVode(I->cvode, t1, I->y, &tr, CV_NORMAL);
-        if (flag < 0 && I->rhs_status != SP_OK &&
-            (flag == CV_RHSFUNC_FAIL || flag == CV_FIRST_RHSFUNC_ERR || flag == CV_REPTD_RHSFUNC_ERR ||
-             flag == CV_UNREC_RHSFUNC_ERR || flag == CV_RTFUNC_FAIL))
-            flag = -200;
+            CVodeSetMaxStep(I->cvode, hmax) != CV_SUCCESS || CVodeSetStopTime(I->cvode, t1) != CV_SUCCESS)
+            return RUN_SETTINGS;
+    } else if (method == SP_CS_EXPLICIT) {
+        if (!ensure_erk(I)) return RUN_SETUP;
+        if (ERKStepReInit(I->erk, rhs, t, I->y) != ARK_SUCCESS ||
+            ERKStepSVtolerances(I->erk, sp->rtol, I->abstol) != ARK_SUCCESS ||
+            ERKStepSetInitStep(I->erk, h0) != ARK_SUCCESS || ERKStepSetMaxStep(I->erk, hmax) != ARK_SUCCESS ||
+            ERKStepSetStopTime(I->erk, t1) != ARK_SUCCESS)
+            return RUN_SETTINGS;
+    } else {
+        if (!ensure_ark(I)) return RUN_SETUP;
+        if (ARKStepReInit(I->ark, NULL, rhs, t, I->y) != ARK_SUCCESS ||
+            ARKStepSVtolerances(I->ark, sp->rtol, I->abstol) != ARK_SUCCESS ||
+            ARKStepSetInitStep(I->ark, h0) != ARK_SUCCESS || ARKStepSetMaxStep(I->ark, hmax) != ARK_SUCCESS ||
+            ARKStepSetStopTime(I->ark, t1) != ARK_SUCCESS)
+            return RUN_SETTINGS;
+    }
+    for (;;) {
+        if (n >= budget) {
+            flag = RUN_BUDGET;
+            break;
+        }
+        I->rhs_failed_step = 0;
+        flag = one_step(I, method, t1, &tr, &hc, &hl);
+        if (flag < 0) {
+            I->h_fail = fabs((double)hc);
+            if (rhs_failure(I, method, flag)) flag = RUN_RHS_END;
+            break;
+        }
+        n++;
+        if (I->rhs_failed_step && fabs((double)hl) < wb->h_collapse) {
+            /* the model failed beyond tr and the step size collapsed: the trajectory runs into
+             * the edge of the domain at tr, which no smaller communication step gets past */
+            I->h_fail = fabs((double)hl);
+            flag = RUN_COLLAPSE;
+            break;
+        }
+        if (flag == CV_ROOT_RETURN || flag == CV_TSTOP_RETURN) break;
+    }
+    if (method == SP_CS_BDF) {
         long nl = 0, nje = 0;
-        CVodeGetNumSteps(I->cvode, &n);
         CVodeGetNumLinSolvSetups(I->cvode, &nl);
         CVodeGetNumJacEvals(I->cvode, &nje);
         I->stats.lin_setups += nl;
         I->stats.jacs += nje;
-        flag = flag == CV_ROOT_RETURN ? 2 : flag;
-    } else if (method == SP_CS_EXPLICIT) {
-        if (!ensure_erk(I)) return -100;
-        if (ERKStepReInit(I->erk, rhs, t, I->y) != ARK_SUCCESS ||
-            ERKStepSVtolerances(I->erk, sp->rtol, I->abstol) != ARK_SUCCESS ||
-            ERKStepSetInitStep(I->erk, h0) != ARK_SUCCESS || ERKStepSetMaxStep(I->erk, hmax) != ARK_SUCCESS ||
-            ERKStepSetStopTime(I->erk, t1) != ARK_SUCCESS || ERKStepSetMaxNumSteps(I->erk, budget) != ARK_SUCCESS)
-            return -101;
-        flag = ark_flag(I, ERKStepEvolve(I->erk, t1, I->y, &tr, ARK_NORMAL));
-        ERKStepGetNumSteps(I->erk, &n);
-        ERKStepGetCurrentStep(I->erk, &hl);
-        flag = flag == ARK_ROOT_RETURN ? 2 : flag;
-    } else {
-        if (!ensure_ark(I)) return -100;
-        if (ARKStepReInit(I->ark, NULL, rhs, t, I->y) != ARK_SUCCESS ||
-            ARKStepSVtolerances(I->ark, sp->rtol, I->abstol) != ARK_SUCCESS ||
-            ARKStepSetInitStep(I->ark, h0) != ARK_SUCCESS || ARKStepSetMaxStep(I->ark, hmax) != ARK_SUCCESS ||
-            ARKStepSetStopTime(I->ark, t1) != ARK_SUCCESS || ARKStepSetMaxNumSteps(I->ark, budget) != ARK_SUCCESS)
-            return -101;
-        flag = ark_flag(I, ARKStepEvolve(I->ark, t1, I->y, &tr, ARK_NORMAL));
+    } else if (method == SP_CS_IMPLICIT) {
         long nl = 0;
-        ARKStepGetNumSteps(I->ark, &n);
         ARKStepGetNumLinSolvSetups(I->ark, &nl);
-        ARKStepGetCurrentStep(I->ark, &hl);
         I->stats.lin_setups += nl;
         I->carry->jac_age += n;
-        flag = flag == ARK_ROOT_RETURN ? 2 : flag;
     }
     I->stats.steps += n;
     *nst = n;
     *tret = (double)tr;
-    *h_last = (double)hl;
+    *h_next = (double)hc;
     return flag;
 }
 
@@ -334,25 +429,24 @@ static int at_rest_now(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
 
 SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp,
                        const SP_MethodParams *mp, SP_Carry *c, const SP_Eval *ev0,
-                       double x[SP_NSTATES], double t0, double t1, int *n_events, int *at_rest,
-                       SP_Msg *msg) {
+                       double x[SP_NSTATES], double t0, double t1, SP_StepInfo *info, SP_Msg *msg) {
     double x0[SP_NSTATES];
     SP_Modes M0 = *m->M;
     SP_FKCache fk0 = *m->fk;
     memcpy(x0, x, sizeof x0);
-    *n_events = 0;
-    *at_rest = 0;
+    memset(info, 0, sizeof *info);
     I->m = m;
     I->carry = c;
     I->jac_calls = 0;
     I->J_saved = 0;
     I->sun_msg[0] = '\0';
     I->rhs_status = SP_OK;
+    I->rhs_failed = 0;
     I->stats.calls++;
     for (int k = 0; k < SP_NSTATES; k++) NV_Ith_S(I->abstol, k) = sp->atol * m->nominal[k];
 
     if (at_rest_now(I, m, sp, ev0, x, t1 - t0)) {
-        *at_rest = 1;
+        info->at_rest = 1;
         I->stats.rest_shortcuts++;
         I->m = NULL;
         return SP_OK;
@@ -366,9 +460,10 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
 
     int method = mp->method;
     if (method == SP_CS_AUTO) method = c->active == SP_CS_IMPLICIT ? SP_CS_IMPLICIT : SP_CS_EXPLICIT;
-    long budget = mp->max_steps > 0 ? mp->max_steps : SP_DEFAULT_MAX_STEPS, used = 0;
+    const SP_WorkBudget *wb = &mp->budget;
     long rhs_before = I->stats.rhs;
-    int run = method; /* the method integrating now (explicit falls back to bdf, above) */
+    int run = method; /* the method integrating now (explicit falls back to bdf or implicit, below) */
+    const long explicit_budget = (long)(SP_AUTO_EXPLICIT_SHARE * (double)wb->max_steps);
     double t = t0, h_last = 0.0;
     double h0 = (c->h_next > 0 && c->h_next < t1 - t0) ? c->h_next : t1 - t0;
     SP_Status st = SP_OK;
@@ -377,9 +472,20 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         double tret = t;
         long nst = 0;
         if (h0 > t1 - t) h0 = t1 - t;
-        int flag = run_method(I, run, sp, t, t1, h0, budget - used, &tret, &nst, &h_last);
-        used += nst;
-        if (flag == -200 && run == SP_CS_EXPLICIT) {
+        const int auto_explicit = mp->method == SP_CS_AUTO && run == SP_CS_EXPLICIT;
+        int flag = run_method(I, run, sp, wb, t, t1, h0,
+                              (auto_explicit ? explicit_budget : wb->max_steps) - info->n_steps, &tret, &nst, &h_last);
+        info->n_steps += nst;
+        if (flag == RUN_BUDGET && auto_explicit) {
+            /* explicit's share used up (SP_AUTO_EXPLICIT_SHARE): implicit goes on from the last
+             * explicit step (an accepted step, no root before it), its initial step estimated */
+            memcpy(x, NV_DATA_S(I->y), SP_NSTATES * sizeof(double));
+            t = tret;
+            run = SP_CS_IMPLICIT;
+            h0 = 0.0;
+            continue;
+        }
+        if (flag == RUN_RHS_END && run == SP_CS_EXPLICIT) {
             /* ERKStep cannot retry a step whose stage left the model's domain (a trial stage far
              * into a stiff end stop, say): CVODE redoes this stretch from its start (t, x: the
              * communication point or the last event), with its own step-size recovery and the
@@ -389,14 +495,21 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             I->sun_msg[0] = '\0';
             continue;
         }
-        if (flag == -100 || flag == -101) {
+        if (flag == RUN_SETUP || flag == RUN_SETTINGS) {
             snprintf(msg->text, sizeof msg->text, "%s: %.260s",
-                     flag == -100 ? "could not set up the integrator" : "the integrator rejected the solver settings",
+                     flag == RUN_SETUP ? "could not set up the integrator" : "the integrator rejected the solver settings",
                      I->sun_msg[0] ? I->sun_msg : "invalid tolerance or step");
             st = SP_DOMAIN;
             break;
         }
-        if (flag == -200) {
+        if (flag == RUN_BUDGET) {
+            snprintf(msg->text, sizeof msg->text,
+                     "work budget exhausted at t = %.12g s: %ld internal steps, the budget of this communication "
+                     "step, did not reach its end (a smaller step may)", tret, wb->max_steps);
+            st = SP_DOMAIN;
+            break;
+        }
+        if (flag == RUN_RHS_END) {
             /* the model cannot be evaluated even with the method's smallest steps: the trajectory
              * has left the model's domain (docs/model.md 11), which no smaller step cures */
             snprintf(msg->text, sizeof msg->text, "the model cannot be evaluated beyond t = %.9g s: %.200s", tret,
@@ -404,18 +517,23 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             st = SP_END;
             break;
         }
+        if (flag == RUN_COLLAPSE) {
+            snprintf(msg->text, sizeof msg->text,
+                     "the trajectory leaves the model's domain at t = %.12g s (internal step collapsed to %.3g s): "
+                     "%.200s", tret, I->h_fail, I->rhs_fail_msg.text);
+            st = SP_END;
+            break;
+        }
         if (flag < 0) {
-            if (used >= budget)
-                snprintf(msg->text, sizeof msg->text,
-                         "more than %ld internal steps needed in one communication step (stopped at t = %.9g s)",
-                         budget, tret);
-            else if (I->rhs_status != SP_OK)
-                snprintf(msg->text, sizeof msg->text, "integration failed at t = %.9g s: %.160s (%.100s)", tret,
-                         I->rhs_msg.text, I->sun_msg);
+            /* the method gave up with a collapsed step: the trajectory ends there (docs/model.md
+             * 11, 12), no smaller communication step cures it; otherwise one may */
+            if (I->rhs_failed)
+                snprintf(msg->text, sizeof msg->text, "integration failed at t = %.12g s (internal step %.3g s): "
+                         "%.150s (%.80s)", tret, I->h_fail, I->rhs_fail_msg.text, I->sun_msg);
             else
-                snprintf(msg->text, sizeof msg->text, "integration failed at t = %.9g s: %.260s", tret,
-                         I->sun_msg[0] ? I->sun_msg : "unknown error");
-            st = SP_DOMAIN;
+                snprintf(msg->text, sizeof msg->text, "integration failed at t = %.12g s (internal step %.3g s): %.230s",
+                         tret, I->h_fail, I->sun_msg[0] ? I->sun_msg : "unknown error");
+            st = I->h_fail < wb->h_collapse ? SP_END : SP_DOMAIN;
             break;
         }
         memcpy(x, NV_DATA_S(I->y), SP_NSTATES * sizeof(double));
@@ -429,11 +547,11 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             break;
         }
         if (flag == 2) {
-            if (++*n_events > SP_MAX_EVENTS_PER_STEP) {
+            if (++info->n_events > SP_MAX_EVENTS_PER_STEP) {
                 snprintf(msg->text, sizeof msg->text,
                          "more than %d events in one communication step ending at t = %.9g s (a Zeno "
                          "cascade?)", SP_MAX_EVENTS_PER_STEP, t1);
-                st = SP_DOMAIN;
+                st = SP_END; /* a Zeno point: smaller steps only get closer to it */
                 break;
             }
             SP_ModeChange ch[SP_MAX_CHANGES];

@@ -35,13 +35,30 @@ typedef enum { SP_CS_AUTO = 1, SP_CS_EXPLICIT = 2, SP_CS_IMPLICIT = 3, SP_CS_BDF
 #define SP_CS_METHOD_MIN 1
 #define SP_CS_METHOD_MAX 4
 
-/* Method choice and the bound on a call's work (every method honours max_steps: internal steps
- * per sp_integrate call, over all event restarts; 0 = the default SP_DEFAULT_MAX_STEPS). */
+/* The work bound of one call of sp_integrate, computed in one place (sp_work_budget) and honoured
+ * by every method: at most max_steps internal steps over the whole call (all the restarts at
+ * events and the explicit method's fallback to CVODE included). h_collapse is the internal step
+ * size below which a failure means that the trajectory itself ends (it runs into the edge of the
+ * model's domain or blows up), so that no smaller communication step can carry it further. */
+typedef struct {
+    long max_steps;
+    double h_collapse;
+} SP_WorkBudget;
+
+/* Method choice and the bound on a call's work. */
 typedef struct {
     int method;
-    long max_steps;
+    SP_WorkBudget budget;
 } SP_MethodParams;
-#define SP_DEFAULT_MAX_STEPS 200000
+
+/* What one call of sp_integrate did: the roots handled, the internal steps taken (against the
+ * budget), and at_rest: the step took the at-rest shortcut (x and the modes are then unchanged,
+ * bit for bit). */
+typedef struct {
+    int n_events;
+    long n_steps;
+    int at_rest;
+} SP_StepInfo;
 
 /* What one communication step hands to the next: part of the FMU state (copied by
  * fmi2GetFMUstate, serialized field by field). No pointers. */
@@ -60,6 +77,10 @@ typedef struct {
 
 /* Resets a carry to "nothing carried" (at initialisation and reset). */
 void sp_carry_init(SP_Carry *c);
+/* Could c have been handed on by sp_integrate under cs.method = method? Checks the method, the
+ * auto state, the carried step and the cached Jacobian with its modes; 0 if so, else -1 and msg
+ * names the first field that fails. */
+int sp_check_carry(int method, const SP_Carry *c, SP_Msg *msg);
 
 /* Everything the right-hand side needs (the integrator does not own it). */
 typedef struct {
@@ -87,18 +108,26 @@ SP_Status sp_integrator_new(SP_Integrator **out, SP_Msg *msg);
 void sp_integrator_free(SP_Integrator *I);
 void sp_integrator_stats(const SP_Integrator *I, SP_IntStats *s);
 
+/* Budget: SP_STEPS_PER_TAU internal steps per fastest time scale of the model over the
+ * communication step h (sp_fastest_time_scale), plus h / h_max where h_max bounds the step, plus
+ * SP_MIN_STEPS_PER_CALL for the start and the restarts at events, capped at
+ * SP_MAX_STEPS_PER_CALL (docs/model.md, "Work bound"). */
+#define SP_STEPS_PER_TAU 10.0
+#define SP_MIN_STEPS_PER_CALL 500
+#define SP_MAX_STEPS_PER_CALL 5000
+void sp_work_budget(const SP_Params *P, const SP_SolverParams *sp, double h, SP_WorkBudget *budget);
+
 /* Integrates x from t0 to exactly t1, handling every state event inside, with the method of mp
- * and the carry c (updated for the next step). ev0, if not NULL, is an evaluation of the model
- * at (x, modes, inputs) with the current FK warm start (saves one evaluation). On failure x,
- * the modes, the FK warm start and the carry are those of t0 again, and msg says why.
- * *n_events counts the roots handled; *at_rest is set when the step took the at-rest shortcut
- * (x and the modes are then unchanged, bit for bit). SP_END: the trajectory reached the end of
- * the model's domain (the domain indicator reached 0, or the model could not be evaluated even
- * with the smallest steps), which no smaller communication step cures; any other failure may be
- * cured by a smaller step. */
+ * and the carry c (updated for the next step), within mp's work budget. ev0, if not NULL, is an
+ * evaluation of the model at (x, modes, inputs) with the current FK warm start (saves one
+ * evaluation). On failure x, the modes, the FK warm start and the carry are those of t0 again,
+ * and msg says why. SP_END: the trajectory reached the end of the model's
+ * domain (the domain indicator reached 0, the model could not be evaluated even with the
+ * smallest steps, the internal step collapsed, SP_WorkBudget.h_collapse, or a Zeno cascade),
+ * which no smaller communication step cures; any other failure (SP_DOMAIN, e.g. the budget ran
+ * out) may be cured by a smaller step. */
 SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverParams *sp,
                        const SP_MethodParams *mp, SP_Carry *c, const SP_Eval *ev0,
-                       double x[SP_NSTATES], double t0, double t1, int *n_events, int *at_rest,
-                       SP_Msg *msg);
+                       double x[SP_NSTATES], double t0, double t1, SP_StepInfo *info, SP_Msg *msg);
 
 #endif

@@ -144,6 +144,9 @@ double sp_friction_smooth(const SP_Params *P, double v);
 double sp_end_stop(const SP_Params *P, int lower, int upper, double x_pos, double x_pos_dot);
 double sp_applied_force(const SP_Params *P, const SP_Modes *M, int leg, const double x[SP_NSTATES]);
 SP_Status sp_check_int_params(const SP_IntParams *IP, SP_Msg *msg);
+/* Is M a discrete state of the hybrid model (piston modes -1, 0, +1; contact flags 0, 1)? 0 if
+ * so, else -1 and msg names the first leg that fails. */
+int sp_check_modes(const SP_Modes *M, SP_Msg *msg);
 SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
                            double x[SP_NSTATES], SP_FKCache *cache, SP_Msg *msg);
 /* Modes at the start: contact flags from the positions, pistons stuck where the force allows. */
@@ -182,5 +185,9 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
 SP_Status sp_eval_rhs(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                       const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                       SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
+/* The fastest physical time scale of the model [s] (docs/model.md, "Work bound"): the shortest
+ * of 1/omega of the stiffest oscillator (piston on rod, end stop and air springs; platform on
+ * the rods) and of the damping times of the piston. Valid parameters (sp_check_params). */
+double sp_fastest_time_scale(const SP_Params *P);
 
 #endif
