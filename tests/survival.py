@@ -132,10 +132,10 @@ def run_case(name):
     params = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
     start = {"frictionModel": friction, "m": mass}
     params.update(start)
-    # Held commands run 10 s with plain default arguments. Commands that change every 1 ms run
-    # SP_SURVIVAL_T seconds (default 10) in Co-Simulation and a quarter of that through Model
-    # Exchange, where every input change is an event of fmpy's Python-driven CVODE loop.
-    T = 10.0 if kind.startswith("hold") else float(os.environ.get("SP_SURVIVAL_T", "10"))
+    # Held commands run 10 s with plain default arguments (cheap). Commands that change every
+    # 1 ms restart the solver at each step: SP_SURVIVAL_T seconds (default 2; the full matrix is
+    # SP_SURVIVAL_T=10, docs/validation.md), a quarter of that through Model Exchange.
+    T = 10.0 if kind.startswith("hold") else float(os.environ.get("SP_SURVIVAL_T", "2"))
     if driver in ("fmpy-me", "plant") and not kind.startswith("hold"):
         T /= 4
     t0 = time.perf_counter()

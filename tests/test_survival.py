@@ -63,7 +63,7 @@ def _run(cases, timeout):
 
 @pytest.mark.parametrize("group", list(GROUPS))
 def test_survival_matrix(group, params, fmu_path):
-    T_fast = float(os.environ.get("SP_SURVIVAL_T", "10"))
+    T_fast = float(os.environ.get("SP_SURVIVAL_T", "2"))
     # a bound on the group's wall time so that a hang fails: generous against the measured
     # cost (~3 s a held 10 s run, ~3 ms a 1 kHz step on a loaded 2-core machine)
     timeout = 120 + len(GROUPS[group]) * (60 + 6 * T_fast * 10)
