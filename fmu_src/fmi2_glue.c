@@ -859,6 +859,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     fields(&b, &st, 1);
     if (b.bad || b.pos != size - 4) return fail(S, fmi2Error, fn, "serialized state has an inconsistent length");
     st.fk.tight = 0;
+    st.fk.memo.valid = 0; /* not serialized: rebuilt from the pose when needed */
     if (check_state(S, &st, fn) != fmi2OK) return fmi2Error;
     /* in initialization mode the states follow from the parameters and inputs: recompute them
      * (the same values) rather than trust the buffer's */

@@ -155,27 +155,85 @@ static void euler_rate_matrix(double alpha, double beta, double T[3][3]) {
     T[2][2] = -sb;
 }
 
-SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
-                double pose[6], SP_Kin *K, int *iterations, int tight, SP_Msg *msg) {
-    /* eq. 16 solved by Newton-Raphson on the leg lengths: q <- q - J_q^-1 (IK(q) - d). */
-    double q[6], best_q[6], best = INFINITY;
+/* T_w^-1 by cofactors; 0 if T_w is (near) singular (cos(beta) = 0: det T_w = -cos(beta)). */
+static int invert3(const double T[3][3], double Ti[3][3]) {
+    double c00 = T[1][1] * T[2][2] - T[1][2] * T[2][1], c01 = T[1][2] * T[2][0] - T[1][0] * T[2][2],
+           c02 = T[1][0] * T[2][1] - T[1][1] * T[2][0];
+    double det = T[0][0] * c00 + T[0][1] * c01 + T[0][2] * c02;
+    if (!(fabs(det) > 1e-6)) return 0;
+    double k = 1.0 / det;
+    Ti[0][0] = c00 * k;
+    Ti[1][0] = c01 * k;
+    Ti[2][0] = c02 * k;
+    Ti[0][1] = (T[0][2] * T[2][1] - T[0][1] * T[2][2]) * k;
+    Ti[1][1] = (T[0][0] * T[2][2] - T[0][2] * T[2][0]) * k;
+    Ti[2][1] = (T[0][1] * T[2][0] - T[0][0] * T[2][1]) * k;
+    Ti[0][2] = (T[0][1] * T[1][2] - T[0][2] * T[1][1]) * k;
+    Ti[1][2] = (T[0][2] * T[1][0] - T[0][0] * T[1][2]) * k;
+    Ti[2][2] = (T[0][0] * T[1][1] - T[0][1] * T[1][0]) * k;
+    return 1;
+}
+
+void sp_fk_memo_set(SP_FKMemo *memo, const double q[6], const SP_Kin *K, const double LU[6][6], const int piv[6]) {
+    double Tw[3][3];
+    euler_rate_matrix(q[3], q[4], Tw);
+    memo->valid = invert3(Tw, memo->Tw_inv);
+    if (!memo->valid) return;
+    memcpy(memo->q, q, sizeof memo->q);
+    memcpy(memo->d, K->d, sizeof memo->d);
+    memcpy(memo->LU, LU, sizeof memo->LU);
+    memcpy(memo->piv, piv, sizeof memo->piv);
+}
+
+static void memo_build(SP_FKMemo *memo, const double q[6], const SP_Kin *K) {
+    double LU[6][6];
+    int piv[6];
+    memcpy(LU, K->J, sizeof LU);
+    memo->valid = 0;
+    if (sp_lu6(LU, piv, 1e-12) == 0) sp_fk_memo_set(memo, q, K, LU, piv);
+}
+
+/* eq. 16 solved on the leg lengths: q <- q - J_q^-1 (IK(q) - d), J_q = J diag(I, T_w). Newton
+ * (J_q at every iterate), or with a memo, chord iterations on J_q at the warm start while they
+ * contract by at least 4 per iteration (then Newton from where they are). */
+static SP_Status fk_solve(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
+                          double pose[6], SP_Kin *K, int *iterations, int tight, SP_FKMemo *memo, SP_Msg *msg) {
+    double q[6], best_q[6], best = INFINITY, prev = INFINITY;
     SP_Kin best_K;
     memcpy(q, guess, sizeof q);
     double worst = 0.0;
-    int worst_leg = 0, extra = 0;
+    int worst_leg = 0, extra = 0, chord = 0, k_at_q = 0;
+    if (memo) {
+        int same = memo->valid;
+        for (int k = 0; k < 6 && same; k++) same = memcmp(&memo->q[k], &guess[k], sizeof(double)) == 0;
+        if (!same) {
+            sp_ik(G, q, K);
+            k_at_q = 1;
+            memo_build(memo, q, K);
+        }
+        chord = memo->valid;
+    }
     for (int it = 0; it <= SP_FK_MAXIT; it++) {
-        sp_ik(G, q, K);
         double r[6];
+        if (it == 0 && chord && !k_at_q) {
+            for (int i = 0; i < SP_NLEGS; i++) r[i] = memo->d[i] - d[i]; /* IK(guess) is in the memo */
+        } else {
+            if (!k_at_q) sp_ik(G, q, K);
+            k_at_q = 1;
+            for (int i = 0; i < SP_NLEGS; i++) r[i] = K->d[i] - d[i];
+        }
         worst = 0.0;
-        for (int i = 0; i < SP_NLEGS; i++) {
-            r[i] = K->d[i] - d[i];
+        for (int i = 0; i < SP_NLEGS; i++)
             if (!(fabs(r[i]) <= worst)) {
                 worst = fabs(r[i]);
                 worst_leg = i;
             }
+        if (worst <= SP_FK_TOL && !k_at_q) {
+            sp_ik(G, q, K); /* the warm start itself: its kinematics for the caller */
+            k_at_q = 1;
         }
         if (tight && worst <= SP_FK_TOL) {
-            /* polish: further Newton steps while they halve the residual (at most 3) */
+            /* polish: further steps while they halve the residual (at most 3) */
             int improved = worst < 0.5 * best;
             if (worst < best) {
                 best = worst;
@@ -194,21 +252,33 @@ SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double gue
             return SP_OK;
         }
         if (it == SP_FK_MAXIT) break;
-        double Tw[3][3], Jq[6][6];
-        int piv[6];
-        euler_rate_matrix(q[3], q[4], Tw);
-        for (int i = 0; i < 6; i++) {
-            for (int c = 0; c < 3; c++) Jq[i][c] = K->J[i][c];
-            for (int c = 0; c < 3; c++)
-                Jq[i][3 + c] = K->J[i][3] * Tw[0][c] + K->J[i][4] * Tw[1][c] + K->J[i][5] * Tw[2][c];
+        if (chord && it > 0 && !(worst <= 0.25 * prev)) chord = 0; /* too slow: Newton from here */
+        prev = worst;
+        if (chord) {
+            sp_lu6_solve(memo->LU, memo->piv, r);
+            double ang[3];
+            for (int a = 0; a < 3; a++)
+                ang[a] = memo->Tw_inv[a][0] * r[3] + memo->Tw_inv[a][1] * r[4] + memo->Tw_inv[a][2] * r[5];
+            memcpy(r + 3, ang, sizeof ang);
+        } else {
+            if (!k_at_q) sp_ik(G, q, K);
+            double Tw[3][3], Jq[6][6];
+            int piv[6];
+            euler_rate_matrix(q[3], q[4], Tw);
+            for (int i = 0; i < 6; i++) {
+                for (int c = 0; c < 3; c++) Jq[i][c] = K->J[i][c];
+                for (int c = 0; c < 3; c++)
+                    Jq[i][3 + c] = K->J[i][3] * Tw[0][c] + K->J[i][4] * Tw[1][c] + K->J[i][5] * Tw[2][c];
+            }
+            if (sp_lu6(Jq, piv, 1e-12) != 0) {
+                set_msg(msg, "forward kinematics failed: singular Jacobian at pose (%g, %g, %g, %g, %g, %g)",
+                        q[0], q[1], q[2], q[3], q[4], q[5]);
+                return SP_SINGULAR;
+            }
+            sp_lu6_solve(Jq, piv, r);
         }
-        if (sp_lu6(Jq, piv, 1e-12) != 0) {
-            set_msg(msg, "forward kinematics failed: singular Jacobian at pose (%g, %g, %g, %g, %g, %g)",
-                    q[0], q[1], q[2], q[3], q[4], q[5]);
-            return SP_SINGULAR;
-        }
-        sp_lu6_solve(Jq, piv, r);
         for (int k = 0; k < 6; k++) q[k] -= r[k];
+        k_at_q = 0;
         int finite = 1;
         for (int k = 0; k < 6; k++) finite &= isfinite(q[k]);
         if (!finite) break;
@@ -218,6 +288,16 @@ SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double gue
             "are not reachable (largest residual %.3g m on leg %d)",
             d[0], d[1], d[2], d[3], d[4], d[5], worst, worst_leg + 1);
     return SP_FK_FAIL;
+}
+
+SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
+                double pose[6], SP_Kin *K, int *iterations, int tight, SP_Msg *msg) {
+    return fk_solve(G, d, guess, pose, K, iterations, tight, NULL, msg);
+}
+
+SP_Status sp_fk_memo(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
+                     double pose[6], SP_Kin *K, int *iterations, int tight, SP_FKMemo *memo, SP_Msg *msg) {
+    return fk_solve(G, d, guess, pose, K, iterations, tight, memo, msg);
 }
 
 static double clamp1(double c) { return c > 1 ? 1 : (c < -1 ? -1 : c); }
@@ -573,8 +653,8 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
     /* Pose by forward kinematics (eq. 16), warm-started from the last converged pose. */
     SP_Kin K;
     double pose[6];
-    SP_Status st = sp_fk(G, d, cache->valid ? cache->pose : P->pose0, pose, &K,
-                         &ev->fk_iterations, cache->tight, msg);
+    SP_Status st = sp_fk_memo(G, d, cache->valid ? cache->pose : P->pose0, pose, &K,
+                              &ev->fk_iterations, cache->tight, &cache->memo, msg);
     if (st != SP_OK) return st;
     memcpy(cache->pose, pose, sizeof pose);
     cache->valid = 1;
@@ -588,6 +668,7 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
                 pose[2], pose[3], pose[4], pose[5]);
         return SP_SINGULAR;
     }
+    sp_fk_memo_set(&cache->memo, pose, &K, LU, piv); /* the next warm start's chord matrix */
     memcpy(t, d_dot, sizeof t);
     sp_lu6_solve(LU, piv, t);
     const double *v = t, *w = t + 3;

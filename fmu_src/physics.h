@@ -110,11 +110,25 @@ typedef struct {
     char text[512];
 } SP_Msg;
 
+/* The memo of forward kinematics' chord iterations (sp_fk_memo): the factorised leg Jacobian
+ * J(q), T_w(q)^-1 and the leg lengths at the pose q. It is a pure function of q, rebuilt whenever
+ * the warm start is another pose (bitwise), so no result depends on whether it was kept: FMU
+ * states may carry it and serialization drops it (valid = 0). */
+typedef struct {
+    double q[6];
+    double d[SP_NLEGS];
+    double LU[6][6];
+    double Tw_inv[3][3];
+    int piv[6];
+    int valid;
+} SP_FKMemo;
+
 /* Warm start of forward kinematics: the last converged pose (per instance, never global). */
 typedef struct {
     double pose[6];
     int valid;
     int tight; /* converge to rounding, not just to SP_FK_TOL (for difference quotients) */
+    SP_FKMemo memo;
 } SP_FKCache;
 
 /* Results of one evaluation of the model at a state. */
@@ -139,6 +153,13 @@ void sp_ik(const SP_Geometry *G, const double pose[6], SP_Kin *K);
  * rounding), so that the pose is a smooth function of d and not of the warm start. */
 SP_Status sp_fk(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
                 double pose[6], SP_Kin *K, int *iterations, int tight, SP_Msg *msg);
+/* sp_fk with chord iterations on the memo's factorised Jacobian at the warm start (built there
+ * if the memo belongs to another pose; Newton takes over if the chord contracts too slowly).
+ * Same convergence criteria as sp_fk; the result depends on d, guess and tight only. */
+SP_Status sp_fk_memo(const SP_Geometry *G, const double d[SP_NLEGS], const double guess[6],
+                     double pose[6], SP_Kin *K, int *iterations, int tight, SP_FKMemo *memo, SP_Msg *msg);
+/* Stores J(q)'s factors (LU, piv from sp_lu6 of K->J with K = sp_ik at q) in the memo. */
+void sp_fk_memo_set(SP_FKMemo *memo, const double q[6], const SP_Kin *K, const double LU[6][6], const int piv[6]);
 void sp_joint_angles(const SP_Kin *K, double theta_A[SP_NLEGS], double theta_B[SP_NLEGS]);
 double sp_friction_smooth(const SP_Params *P, double v);
 double sp_end_stop(const SP_Params *P, int lower, int upper, double x_pos, double x_pos_dot);

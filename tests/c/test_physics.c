@@ -164,7 +164,7 @@ static void test_friction_and_stops(const SP_Params *P) {
 
 static void test_equilibrium(SP_Params P, SP_Inputs in, const char *label) {
     SP_Geometry G;
-    SP_FKCache cache = {{0}, 0, 0};
+    SP_FKCache cache = {0};
     SP_Msg msg;
     SP_Eval ev;
     double x[SP_NSTATES];
@@ -185,7 +185,7 @@ static void test_equilibrium(SP_Params P, SP_Inputs in, const char *label) {
 static void test_pneumatics_eq61(SP_Params P, SP_Inputs in) {
     /* p_d_dot = (a - b) x_pos_dot + (c - d) V at the chamber state (eq. 61), with saturation. */
     SP_Geometry G;
-    SP_FKCache cache = {{0}, 0, 0};
+    SP_FKCache cache = {0};
     SP_Msg msg;
     SP_Eval ev;
     double x[SP_NSTATES];
@@ -226,7 +226,7 @@ static void test_params(SP_Params P) {
 
 static void test_domain(SP_Params P, SP_Inputs in) {
     SP_Geometry G;
-    SP_FKCache cache = {{0}, 0, 0};
+    SP_FKCache cache = {0};
     SP_Msg msg;
     SP_Eval ev;
     double x[SP_NSTATES];
@@ -247,7 +247,7 @@ static void test_domain(SP_Params P, SP_Inputs in) {
 
 static void test_stick_slip(SP_Params P, SP_Inputs in) {
     SP_Geometry G;
-    SP_FKCache cache = {{0}, 0, 0};
+    SP_FKCache cache = {0};
     SP_Msg msg;
     SP_Eval ev;
     SP_Modes M;
@@ -315,7 +315,7 @@ static void test_stick_slip(SP_Params P, SP_Inputs in) {
  * both friction models and both valves. */
 static void test_indicators_and_rhs_eval(SP_Params P, SP_Inputs in) {
     SP_Geometry G;
-    SP_FKCache cache = {{0}, 0, 0};
+    SP_FKCache cache = {0};
     SP_Msg msg;
     double x0[SP_NSTATES];
     sp_geometry(&P, &G);
