@@ -267,14 +267,13 @@ def domain_end_reference():
 
 
 def _fmu_domain_end(fmu_path, fmi_type):
-    from fmpy import simulate_fmu
     from harness import held_input_signal
-    msgs = []
+    from stewartpneumatic.fmpy_compat import simulate_fmu_with_log
     sv = {"cs.rtol": 1e-9, "cs.atol": 1e-9} if fmi_type == "CoSimulation" else {}
-    a = simulate_fmu(str(fmu_path), fmi_type=fmi_type, stop_time=float(DOM_T[-1]), output_interval=DT,
-                     input=held_input_signal(DOM_T, DOM_U), relative_tolerance=1e-9, start_values=sv,
-                     output=DOM_OUT, logger=lambda *m: msgs.append(m[-1].decode()))
-    return a, [m for m in msgs if "end of the model's domain" in m]
+    a, msgs = simulate_fmu_with_log(str(fmu_path), fmi_type=fmi_type, stop_time=float(DOM_T[-1]), output_interval=DT,
+                                    input=held_input_signal(DOM_T, DOM_U), relative_tolerance=1e-9, start_values=sv,
+                                    output=DOM_OUT)
+    return a, [m[2] for m in msgs if "end of the model's domain" in m[2]]
 
 
 def test_domain_end_cs_matches_reference(fmu_path, domain_end_reference):
