@@ -41,6 +41,11 @@ static double now_s(void) {
 #define MAX_H 0.02
 #define MIN_H_MAX 1e-4
 static double sim_used = 0;
+/* A finite step beyond 1e300 s is passed on, but once per input: the FMU accepts it and works
+ * until its per-call budget is used up (fmi2Discard), about 150 ms in this sanitized build, so
+ * ten of them in one input made a 2 s libFuzzer timeout of the campaign on a loaded machine
+ * (each call within its bound, the input not). */
+static int huge_used = 0;
 
 static fmi2Status do_step(fmi2Component c, double t, double h, int flag) {
     if (trace_on < 0) trace_on = getenv("FUZZ_TRACE") != NULL;
@@ -48,6 +53,9 @@ static fmi2Status do_step(fmi2Component c, double t, double h, int flag) {
         if (h > MAX_H) h = MAX_H;
         if (sim_used + h > SIM_ALLOWANCE) return fmi2Discard; /* not made */
         sim_used += h;
+    } else if (h > 1e300 && isfinite(h)) {
+        if (huge_used) return fmi2Discard; /* not made */
+        huge_used = 1;
     }
     double t0 = trace_on ? now_s() : 0;
     fmi2Status st = fmi2DoStep(c, t, h, flag);
@@ -473,6 +481,7 @@ static void run(World *w, Stream *s) {
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     Stream s = {data, size, 0};
     sim_used = 0;
+    huge_used = 0;
     World w;
     memset(&w, 0, sizeof w);
     run(&w, &s);
