@@ -1140,8 +1140,17 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         return fail(S, fmi2Discard, fn, "step from t = %.9g s by %g s not done, the FMU stays at t = %.9g s: %s",
                     S->st.time, h, S->st.time, msg.text);
     S->st.time = t + h;
-    /* at rest nothing changed: a valid evaluation stays valid (same x, modes, inputs) */
-    if (!info.at_rest) S->st.ev_valid = 0;
+    /* at rest nothing changed: a valid evaluation stays valid (same x, modes, inputs); else the
+     * integrator's last evaluation if it was at the end point (the same bits as a new one) */
+    if (!info.at_rest) {
+        S->st.ev_valid = 0;
+        if (info.ev_end) {
+            S->st.ev = *info.ev_end;
+            sp_eval_joint_angles(&S->st.G, &S->st.ev);
+            S->st.ev_status = SP_OK;
+            S->st.ev_valid = 1;
+        }
+    }
     fmi2Status st = ensure_eval(S, fn);
     if (st != fmi2OK) { /* the end point cannot be evaluated: stay at the start of the step */
         S->st = before;

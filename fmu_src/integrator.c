@@ -68,6 +68,10 @@ struct SP_Integrator {
     int J_saved;          /* J_backup holds the carry's J of t0 */
     double J_backup[SP_NSTATES * SP_NSTATES];
     SP_Eval ev;
+    /* ev is rhs()'s evaluation at ev_x in the modes ev_modes (0: ev is something else) */
+    int ev_x_valid;
+    double ev_x[SP_NSTATES];
+    SP_Modes ev_modes;
     SP_Status rhs_status;
     SP_Msg rhs_msg;
     int rhs_failed;      /* the right-hand side failed at least once in this call */
@@ -84,6 +88,11 @@ static int rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
     const SP_ModelRef *m = I->m;
     I->stats.rhs++;
     I->rhs_status = sp_eval_rhs(m->P, m->IP, m->G, m->M, m->in, NV_DATA_S(y), m->fk, &I->ev, &I->rhs_msg);
+    I->ev_x_valid = I->rhs_status == SP_OK;
+    if (I->ev_x_valid) {
+        memcpy(I->ev_x, NV_DATA_S(y), sizeof I->ev_x);
+        I->ev_modes = *m->M;
+    }
     if (I->rhs_status != SP_OK) { /* recoverable: the method retries with a smaller step */
         I->rhs_failed = 1;
         I->rhs_failed_step = 1;
@@ -136,6 +145,7 @@ static int jac(realtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud, N_Ve
         return 0;
     }
     I->stats.jacs++;
+    I->ev_x_valid = 0; /* I->ev is overwritten below */
     double yp[SP_NSTATES];
     const double *y0 = NV_DATA_S(y), *f0 = NV_DATA_S(fy);
     memcpy(yp, y0, sizeof yp);
@@ -417,6 +427,7 @@ static int at_rest_now(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
     const SP_Eval *ev = ev0;
     if (!ev) {
         I->stats.rhs++;
+        I->ev_x_valid = 0;
         if (sp_eval_rhs(m->P, m->IP, m->G, m->M, m->in, x, m->fk, &I->ev, &I->rhs_msg) != SP_OK) return 0;
         ev = &I->ev;
     }
@@ -442,6 +453,7 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
     I->sun_msg[0] = '\0';
     I->rhs_status = SP_OK;
     I->rhs_failed = 0;
+    I->ev_x_valid = 0;
     I->stats.calls++;
     for (int k = 0; k < SP_NSTATES; k++) NV_Ith_S(I->abstol, k) = sp->atol * m->nominal[k];
 
@@ -578,6 +590,10 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         I->m = NULL;
         return st;
     }
+    /* the method's last evaluation, if it was at the end point in its modes (the last stage of
+     * an accepted explicit or stiffly accurate step): the caller need not evaluate there again */
+    if (I->ev_x_valid && memcmp(I->ev_x, x, sizeof I->ev_x) == 0 && same_modes(&I->ev_modes, m->M))
+        info->ev_end = &I->ev;
     /* carried to the next communication step */
     c->h_next = run == SP_CS_BDF ? 0.0 : h_last;
     if (mp->method == SP_CS_AUTO) {

@@ -58,6 +58,10 @@ typedef struct {
     int n_events;
     long n_steps;
     int at_rest;
+    /* not NULL: the integrator's evaluation (sp_eval_rhs: all but the joint angles) at the end
+     * point x, in the final modes, with the instance's FK cache as it is now: bit for bit what
+     * evaluating there again would give. Valid until the next call with this integrator. */
+    const SP_Eval *ev_end;
 } SP_StepInfo;
 
 /* What one communication step hands to the next: part of the FMU state (copied by

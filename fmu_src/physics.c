@@ -813,6 +813,12 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
     return eval(P, IP, G, M, in, x, cache, ev, msg, 1);
 }
 
+void sp_eval_joint_angles(const SP_Geometry *G, SP_Eval *ev) {
+    SP_Kin K;
+    sp_ik(G, ev->out.pose, &K); /* the pose's kinematics, as forward kinematics returned them */
+    sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
+}
+
 SP_Status sp_eval_rhs(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                       const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                       SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg) {

@@ -203,6 +203,8 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
 /* sp_eval for integrators: the same dx, z, F_app and outputs bit for bit, except the joint
  * angles ev->out.theta_A/theta_B, which are not computed (outputs only, no state depends on
  * them; their acos calls are ~7 % of an evaluation). */
+/* The joint angles of ev's pose (what sp_eval adds to sp_eval_rhs). */
+void sp_eval_joint_angles(const SP_Geometry *G, SP_Eval *ev);
 SP_Status sp_eval_rhs(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                       const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                       SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
