@@ -7,7 +7,11 @@
  *             events; stiff at v = 0);
  *   endstop:  all valves at -3 V for 0.6 s, then closed for 0.6 s, from the equilibrium again
  *             every 1.2 s (pistons run into their lower end stops, bounce and stick);
- *   stiff:    the smooth case with v_eps = 1e-5 m/s (100x stiffer at v = 0), where auto pays.
+ *   stiff:    the smooth case with v_eps = 1e-5 m/s (100x stiffer at v = 0), where auto pays;
+ *   replay:   the default scenario's valve voltages, one row of six per 1 ms step, from the file
+ *             SP_REPLAY_FILE (bench/replay_inputs.py writes it from examples/default_scenario.py's
+ *             closed loop): its median, 99.9th percentile and worst single step are what a
+ *             real-time user of that scenario budgets for. Not in the default list.
  * For each: mean, median, 99.9th percentile and largest single-step wall time, the mean CPU time
  * of the thread (which leaves out the time a loaded machine makes it wait for a core, not the
  * slowdown of sharing caches and cores), and the work per
@@ -33,7 +37,7 @@
 int sp_glue_cs_stats(fmi2Component c, SP_IntStats *s); /* fmi2_glue.c, linked statically */
 
 static const char *const METHODS[] = {"auto", "explicit", "implicit", "bdf"};
-static const char *const SCENARIOS[] = {"moving", "rest", "smooth", "endstop", "stiff"};
+static const char *const SCENARIOS[] = {"moving", "rest", "smooth", "endstop", "stiff", "replay"};
 
 /* CPU time of this thread: excludes the time the thread waits for a core (a shared machine) */
 static double cpu_now(void) {
@@ -63,6 +67,23 @@ static int run(int method, int scenario, long n) {
     }
     const fmi2ValueReference u_vr[6] = {1, 2, 3, 4, 5, 6}, z_vr = 202;
     double h = 1e-3, t = 0, z = 0;
+    double *U = NULL;
+    if (scenario == 5) {
+        const char *path = getenv("SP_REPLAY_FILE");
+        FILE *f = path ? fopen(path, "r") : NULL;
+        if (!f) {
+            fprintf(stderr, "replay: set SP_REPLAY_FILE to the file of bench/replay_inputs.py\n");
+            return 1;
+        }
+        U = (double *)malloc((size_t)n * 6 * sizeof(double));
+        long rows = 0;
+        while (U && rows < n && fscanf(f, "%lf %lf %lf %lf %lf %lf", &U[6 * rows], &U[6 * rows + 1], &U[6 * rows + 2],
+                                       &U[6 * rows + 3], &U[6 * rows + 4], &U[6 * rows + 5]) == 6)
+            rows++;
+        fclose(f);
+        if (!U || rows == 0) return 1;
+        n = rows;
+    }
     double *dt = (double *)malloc((size_t)n * sizeof(double));
     if (!dt) return 1;
     SP_IntStats s0, s1;
@@ -83,6 +104,8 @@ static int run(int method, int scenario, long n) {
             double u[6];
             for (int i = 0; i < 6; i++) u[i] = 1.5 * sin(2 * 3.14159265358979 * 3.0 * t + i * 1.0471975512);
             fmi2SetReal(c, u_vr, 6, u);
+        } else if (scenario == 5) {
+            fmi2SetReal(c, u_vr, 6, U + 6 * k);
         } else if (scenario == 3) {
             double u[6];
             for (int i = 0; i < 6; i++) u[i] = t < 0.6 - 1e-9 ? -3.0 : 0.0;
@@ -111,6 +134,7 @@ static int run(int method, int scenario, long n) {
            (double)(s1.rest_shortcuts - s0.rest_shortcuts) / n, s1.switches_to_implicit - s0.switches_to_implicit,
            s1.switches_to_explicit - s0.switches_to_explicit);
     free(dt);
+    free(U);
     fmi2FreeInstance(c);
     return 0;
 }
@@ -127,8 +151,10 @@ int main(int argc, char **argv) {
     long n = argc > 1 ? atol(argv[1]) : 5000;
     const char *methods = argc > 2 ? argv[2] : NULL, *scenarios = argc > 3 ? argv[3] : NULL;
     if (n < 1) n = 1;
-    for (int s = 0; s < 5; s++)
+    for (int s = 0; s < 6; s++)
         for (int m = 0; m < 4; m++)
-            if (listed(scenarios, SCENARIOS[s]) && listed(methods, METHODS[m]) && run(m, s, n)) return 1;
+            if ((s < 5 || (scenarios && strstr(scenarios, "replay"))) && listed(scenarios, SCENARIOS[s]) &&
+                listed(methods, METHODS[m]) && run(m, s, n))
+                return 1;
     return 0;
 }
