@@ -103,23 +103,28 @@ def diverging_loop(T, start, interface, messages=None):
     n = int(round(T / ds.TS)) + 1
     res = {k: np.empty(n) for k in outputs}
     with cls(FMU, start_values=start) as plant:
-        if messages is not None:
-            plant.messages = messages  # the caller keeps the FMU's messages (status, category, text)
         par = {v.name: float(v.start) for v in plant.md.modelVariables if v.causality == "parameter"}
         a, b = ds.geometry(par)
         pose0 = np.array([par[f"pose0.{c}"] for c in ds.POSE_NAMES])
         legs = [f"leg[{i}].d" for i in LEGS]
         pid = ds.LegPID(flipped, par["u_max"], ds.TS, plant.get(legs))
-        for k in range(n):
-            if k > 0:
-                plant.advance(k * ds.TS)
-            for c, v in zip(outputs, plant.get(outputs)):
-                res[c][k] = v
-            q_ref, q_ref_dot = ds.reference_pose(k * ds.TS, pose0)
-            u = pid.update(ds.ik(a, b, q_ref)[0], ds.leg_rates(a, b, q_ref, q_ref_dot), plant.get(legs))
-            if k < n - 1:
-                plant.set({f"u[{i}]": ui for i, ui in zip(LEGS, u)})
-        return res, plant.time
+        from fmpy.fmi1 import FMICallException
+        k_done = n
+        try:
+            for k in range(n):
+                if k > 0:
+                    plant.advance(k * ds.TS)
+                for c, v in zip(outputs, plant.get(outputs)):
+                    res[c][k] = v
+                q_ref, q_ref_dot = ds.reference_pose(k * ds.TS, pose0)
+                u = pid.update(ds.ik(a, b, q_ref)[0], ds.leg_rates(a, b, q_ref, q_ref_dot), plant.get(legs))
+                if k < n - 1:
+                    plant.set({f"u[{i}]": ui for i, ui in zip(LEGS, u)})
+        except FMICallException:  # the run ended early: summarised with the FMU's reason
+            k_done = k
+        if messages is not None:
+            messages[:] = [m[2] for m in plant.messages if m[0] >= 1]
+        return {c: v[:max(k_done, 1)] for c, v in res.items()}, plant.time
 
 
 def run_case(name):
@@ -141,8 +146,8 @@ def run_case(name):
     t0 = time.perf_counter()
     messages = []
     if kind == "diverge":
-        res, t_end = diverging_loop(T, start, "me" if driver in ("plant", "fmpy-me") else "cs")
-        return _summary(name, res, t_end, T, time.perf_counter() - t0, params)
+        res, t_end = diverging_loop(T, start, "me" if driver in ("plant", "fmpy-me") else "cs", messages)
+        return _summary(name, res, t_end, T, time.perf_counter() - t0, params, messages)
     base = kind.split("+")[0] if kind in ("wrench",) else kind
     t, U = commands("random" if base == "wrench" else base, T)
     W = wrench(kind, len(t))
@@ -157,19 +162,26 @@ def run_case(name):
                          logger=lambda *a: messages.append(a[-1]), **kw)
         res = {n: r[n] for n in outputs}
         return _summary(name, res, r["time"][-1], T, time.perf_counter() - t0, params, messages)
+    from fmpy.fmi1 import FMICallException
     cls = CSPlant if driver == "csplant" else Plant
     res = {n: np.empty(len(t)) for n in outputs}
     inputs0 = dict(zip(INPUT_NAMES, inputs[0]))
     with cls(FMU, start_values=start, inputs0=inputs0) as p:
-        for k in range(len(t)):
-            if k > 0:
-                p.advance(t[k])
-            for n, v in zip(outputs, p.get(outputs)):
-                res[n][k] = v
-            if k < len(t) - 1 and (k == 0 or np.any(inputs[k] != inputs[k - 1])):
-                p.set(dict(zip(INPUT_NAMES, inputs[k])))
+        k_done = len(t)
+        try:
+            for k in range(len(t)):
+                if k > 0:
+                    p.advance(t[k])
+                for n, v in zip(outputs, p.get(outputs)):
+                    res[n][k] = v
+                if k < len(t) - 1 and (k == 0 or np.any(inputs[k] != inputs[k - 1])):
+                    p.set(dict(zip(INPUT_NAMES, inputs[k])))
+        except FMICallException:  # the run ended early: summarised with the FMU's reason
+            k_done = k
+        res = {n: v[:max(k_done, 1)] for n, v in res.items()}
         t_end = p.time
-    return _summary(name, res, t_end, T, time.perf_counter() - t0, params)
+        msgs = [m[2] for m in p.messages if m[0] >= 1]
+    return _summary(name, res, t_end, T, time.perf_counter() - t0, params, msgs)
 
 
 if __name__ == "__main__":
