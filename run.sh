@@ -69,6 +69,6 @@ setup_python
 "$VENV/bin/python" build_fmu.py
 case "$cmd" in
   demo) "$VENV/bin/python" examples/default_scenario.py ;;
-  test) shift || true; "$VENV/bin/python" -m pytest -q "$@" ;;
+  test) shift || true; "$VENV/bin/python" -m pytest -q --durations=15 "$@" ;;
   *) echo "usage: ./run.sh [demo|test]" >&2; exit 2 ;;
 esac
