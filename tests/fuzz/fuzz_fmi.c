@@ -32,19 +32,21 @@ static double now_s(void) {
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 /* The work of one input is kept within libFuzzer's -timeout (2 s) in the sanitized build on a
- * loaded machine: at most SIM_ALLOWANCE s of simulated time advanced by fmi2DoStep per input
+ * loaded machine, and the campaign's rate up (model evaluations are ~85 % of its time): at most
+ * SIM_ALLOWANCE s of simulated time advanced by fmi2DoStep per input
  * (a step that would exceed it is not made), communication steps of at most MAX_H s besides the
  * special values (0, negative, NaN, inf, denormal, 1e308, which must be refused or cheap), and
  * cs.h_max >= MIN_H_MAX s (or a special value). Longer calls are bounded by the FMU's budget
  * (SP_MAX_STEPS_PER_CALL internal steps) and measured in tests/test_fmu_robustness.py. */
-#define SIM_ALLOWANCE 0.03
+#define SIM_ALLOWANCE 0.01
 #define MAX_H 0.02
 #define MIN_H_MAX 1e-4
 static double sim_used = 0;
-/* A finite step beyond 1e300 s is passed on, but once per input: the FMU accepts it and works
- * until its per-call budget is used up (fmi2Discard), about 150 ms in this sanitized build, so
- * ten of them in one input made a 2 s libFuzzer timeout of the campaign on a loaded machine
- * (each call within its bound, the input not). */
+/* A finite step beyond 1e300 s is passed on at most once per input, and only in inputs whose
+ * first byte is 0 mod 8: the FMU accepts it and works until its per-call budget is used up
+ * (fmi2Discard), about 130 ms in this sanitized build. Ten of them in one input made a 2 s
+ * libFuzzer timeout of a campaign on a loaded machine (each call within its bound, the input
+ * not), and one in every input that draws it took most of a campaign's time. */
 static int huge_used = 0;
 
 static fmi2Status do_step(fmi2Component c, double t, double h, int flag) {
@@ -481,7 +483,7 @@ static void run(World *w, Stream *s) {
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     Stream s = {data, size, 0};
     sim_used = 0;
-    huge_used = 0;
+    huge_used = size > 0 && (data[0] & 7) != 0; /* huge steps in one input of eight */
     World w;
     memset(&w, 0, sizeof w);
     run(&w, &s);
