@@ -92,9 +92,11 @@ def _summary(name, res, t_end, T, wall, params, messages=()):
             "messages": [m.decode(errors="replace") if isinstance(m, bytes) else str(m) for m in messages][-5:]}
 
 
-def diverging_loop(T, start, interface, messages=None):
+def diverging_loop(T, start, interface, messages=None, ended=None):
     """The default scenario's controller (examples/default_scenario.py) with the sign of every
-    gain flipped: positive feedback, the valves run into saturation and stay there."""
+    gain flipped: positive feedback, the valves run into saturation and stay there. Returns the
+    records up to the end and the time reached; messages (a list) receives the FMU's warnings and
+    worse, ended (a dict) the status of the call that ended the run early ("status")."""
     import default_scenario as ds
     g = ds.Gains()
     flipped = ds.Gains(Kp=-g.Kp, Ki=-g.Ki, Kd=-g.Kd, Kff=-g.Kff, Tf=g.Tf, Tt=g.Tt)
@@ -120,8 +122,10 @@ def diverging_loop(T, start, interface, messages=None):
                 u = pid.update(ds.ik(a, b, q_ref)[0], ds.leg_rates(a, b, q_ref, q_ref_dot), plant.get(legs))
                 if k < n - 1:
                     plant.set({f"u[{i}]": ui for i, ui in zip(LEGS, u)})
-        except FMICallException:  # the run ended early: summarised with the FMU's reason
+        except FMICallException as e:  # the run ended early: summarised with the FMU's reason
             k_done = k
+            if ended is not None:
+                ended["status"] = e.status
         if messages is not None:
             messages[:] = [m[2] for m in plant.messages if m[0] >= 1]
         return {c: v[:max(k_done, 1)] for c, v in res.items()}, plant.time

@@ -53,13 +53,9 @@ DIVERGE = r"""
 import json, sys
 sys.path[:0] = [sys.argv[1] + "/tests", sys.argv[1], sys.argv[1] + "/examples"]
 import survival
-from fmpy.fmi1 import FMICallException
-msgs = []
-try:
-    survival.diverging_loop(2.0, {"frictionModel": 2, "m": 100.0}, "cs", messages=msgs)
-    print(json.dumps({"ended": None}))
-except FMICallException as e:
-    print(json.dumps({"ended": e.status, "last": msgs[-1][2]}))
+msgs, ended = [], {}
+res, t_end = survival.diverging_loop(2.0, {"frictionModel": 2, "m": 100.0}, "cs", messages=msgs, ended=ended)
+print(json.dumps({"ended": ended.get("status"), "t_end": t_end, "last": msgs[-1] if msgs else ""}))
 """
 
 
@@ -75,5 +71,5 @@ def test_diverging_controller_with_a_payload_ends_cleanly(fmu_path):
                        timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
     x = json.loads(r.stdout.strip().splitlines()[-1])
-    assert x["ended"] == 2, x  # fmi2Discard
+    assert x["ended"] == 2 and x["t_end"] < 2.0, x  # fmi2Discard before the stop time
     assert "fmi2Terminated is true" in x["last"] and "end of the model's domain" in x["last"], x
