@@ -37,3 +37,26 @@ def test_seed_corpus_is_what_make_seeds_writes(tmp_path):
     ours = {f.name: f.read_bytes() for f in (ROOT / "tests" / "fuzz" / "corpus").iterdir()}
     fresh = {f.name: f.read_bytes() for f in tmp_path.iterdir()}
     assert ours == fresh
+
+
+@pytest.mark.skipif(shutil.which("clang") is None and os.environ.get("CI") != "true",
+                    reason="clang not installed (./run.sh installs it; in CI its absence fails)")
+def test_regression_inputs_run_clean_and_quickly():
+    """Each input of a past finding (tests/fuzz/regressions/) runs once through the sanitized
+    harness: no report, and well within the campaign's 2 s per input. ten_huge_steps: ten
+    fmi2DoStep calls with h = 1e308, each working until the FMU's budget (~130 ms here), took
+    2.1 s under load before the harness passed on one huge step per input (measured after: 0.16 s)."""
+    import time
+    sys.path.insert(0, str(ROOT / "tests" / "fuzz"))
+    import run_fuzz
+    exe = run_fuzz.build()
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:allocator_may_return_null=1",
+               UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    inputs = sorted((ROOT / "tests" / "fuzz" / "regressions").iterdir())
+    assert inputs
+    for f in inputs:
+        t0 = time.perf_counter()
+        r = subprocess.run([str(exe), str(f)], capture_output=True, text=True, timeout=60, env=env)
+        wall = time.perf_counter() - t0
+        assert r.returncode == 0 and not any(b in r.stderr for b in run_fuzz.BAD), (f.name, r.stderr[-3000:])
+        assert wall < 1.0, (f.name, wall)  # 2 s is the campaign's timeout; 1 s leaves room for load

@@ -51,6 +51,8 @@ def campaign(exe, work, runs, seed, timeout, max_len, max_total_time=0):
     if corpus.exists():
         shutil.rmtree(corpus)
     shutil.copytree(HERE / "corpus", corpus)  # the repository's seeds stay as they are
+    for f in (HERE / "regressions").iterdir():  # the inputs of past findings seed it too
+        shutil.copy(f, corpus / f.name)
     cmd = [str(exe), str(corpus), f"-runs={runs}", f"-seed={seed}", f"-timeout={timeout}",
            f"-max_len={max_len}", "-rss_limit_mb=2048", "-detect_leaks=1", "-print_final_stats=1",
            f"-artifact_prefix={work}/"]
