@@ -36,6 +36,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT / "tools"))
 from build_sundials import build_sundials, source_tree, target_dir  # noqa: E402
+import build_libm  # noqa: E402
 import fmu_sources  # noqa: E402
 
 MODEL_IDENTIFIER = "StewartPneumatic"
@@ -79,8 +80,9 @@ def build(platform: str, build_dir: Path, sanitize: bool = False) -> Path:
     binary, options, _ = PLATFORMS[platform]
     cmake = cmake_exe()
     sundials = build_sundials(platform)
+    libm = build_libm.build_libm(platform) / "lib" / build_libm.LIBRARY
     run([cmake, "-S", ROOT / "fmu_src", "-B", build_dir,
-         f"-DSUNDIALS_ROOT={sundials}",
+         f"-DSUNDIALS_ROOT={sundials}", f"-DSP_MATH_LIB={libm}",
          "-DCMAKE_BUILD_TYPE=" + ("Debug" if sanitize else "Release"),
          *options,
          "-DCMAKE_EXPORT_COMPILE_COMMANDS=ON",
@@ -93,7 +95,8 @@ def build(platform: str, build_dir: Path, sanitize: bool = False) -> Path:
 
 def documentation_index() -> str:
     items = "\n".join(f'<li><a href="{d}">{d}</a></li>' for d in DOCS if (ROOT / "docs" / d).exists())
-    items += '\n<li><a href="licenses/">licenses/</a>: SUNDIALS (BSD-3-Clause), built into the binaries and in sources/</li>'
+    items += ('\n<li><a href="licenses/">licenses/</a>: SUNDIALS (BSD-3-Clause) and musl\'s libm (MIT), '
+              'built into the binaries and in sources/</li>')
     readme = html.escape((ROOT / "README.md").read_text()) if (ROOT / "README.md").exists() else ""
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{MODEL_IDENTIFIER}</title></head>\n"
             f"<body><h1>{MODEL_IDENTIFIER}</h1>\n<ul>\n{items}\n</ul>\n<pre>{readme}</pre></body></html>\n")
@@ -108,7 +111,8 @@ def model_sources(linux_build: Path) -> fmu_sources.SourceSet:
         sundials_commands=sundials_dir / "build" / "compile_commands.json",
         sundials_src=source_tree(), sundials_build=sundials_dir / "build",
         sundials_prefix=sundials_dir / "install", fmi_headers=fmi_headers_dir(),
-        generated=linux_build / "generated", model_src=ROOT / "fmu_src")
+        generated=linux_build / "generated", model_src=ROOT / "fmu_src",
+        libm_dir=build_libm.target_dir("linux64"), libm_tree=build_libm.prepared_tree())
 
 
 def model_description_with_sources(c_files) -> str:
@@ -144,6 +148,8 @@ def package(binaries: dict, linux_build: Path, out: Path) -> None:
                 z.write(ROOT / "docs" / d, f"documentation/{d}")
         z.write(sundials_src / "LICENSE", "documentation/licenses/SUNDIALS-6.4.1-LICENSE.txt")
         z.write(sundials_src / "NOTICE", "documentation/licenses/SUNDIALS-6.4.1-NOTICE.txt")
+        z.write(build_libm.prepared_tree() / "COPYRIGHT",
+                f"documentation/licenses/musl-{build_libm.VERSION}-COPYRIGHT.txt")
     tmp.replace(out)
     # package data of the Python package (pyproject.toml; not in git): pip install . ships it
     shutil.copyfile(out, ROOT / "stewartpneumatic" / f"{MODEL_IDENTIFIER}.fmu")

@@ -81,13 +81,24 @@ else()
 endif()
 message(STATUS "SUNDIALS headers: ${SUNDIALS_INCLUDE_DIR}")
 
+# One deterministic math library for every platform (issue 10): musl's libm, built static by
+# tools/build_libm.py from Debian's source package, linked after SUNDIALS and before the system's
+# libm, so every sin/cos/acos/exp/tanh/pow/... of the model AND of SUNDIALS resolves to it and
+# linux64 and win64 compute the same bits. build_fmu.py passes SP_MATH_LIB; without it (standalone
+# use of this file) the system's libm is used.
+set(SP_MATH_LIB "" CACHE FILEPATH "Static deterministic libm archive (tools/build_libm.py)")
+if(SP_MATH_LIB AND NOT EXISTS "${SP_MATH_LIB}")
+  message(FATAL_ERROR "SP_MATH_LIB=${SP_MATH_LIB} does not exist")
+endif()
+message(STATUS "math library: ${SP_MATH_LIB} (then the system's)")
+
 add_library(sp_physics STATIC physics.c linalg.c integrator.c)
 set_target_properties(sp_physics PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
 target_include_directories(sp_physics PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}" "${SUNDIALS_INCLUDE_DIR}")
 target_compile_options(sp_physics PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS} ${SP_FUZZ_PHYSICS_FLAGS})
 # SUNDIALS_STATIC_DEFINE: the headers declare plain (not dllimport) functions, the libraries are static
 target_compile_definitions(sp_physics PUBLIC SUNDIALS_STATIC_DEFINE)
-target_link_libraries(sp_physics PUBLIC ${SUNDIALS_LIBS} ${SP_LIBM} ${SP_SAN_FLAGS})
+target_link_libraries(sp_physics PUBLIC ${SUNDIALS_LIBS} ${SP_MATH_LIB} ${SP_LIBM} ${SP_SAN_FLAGS})
 
 add_library(StewartPneumatic SHARED fmi2_glue.c)
 add_dependencies(StewartPneumatic model_vars)

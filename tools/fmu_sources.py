@@ -16,6 +16,9 @@ with sources/ as the only include directory, so the SUNDIALS include tree sits a
                                                            compiler-neutral (portable_config below)
     sources/sundials_*.h                                   SUNDIALS' private core headers (src/sundials)
     sources/sundials-6.4.1/src/<module>/*.c, *_impl.h      SUNDIALS' sources and their private headers
+    sources/musl-1.2.3-libm/sp_hidden/*.c, src/math/*      musl's libm, the members the link pulled
+                                                           (tools/build_libm.py: wrappers that make
+                                                           the definitions hidden, the musl files)
 
 The FMI headers (fmi2Functions.h, ...) are not shipped: the importer provides them.
 """
@@ -122,7 +125,9 @@ def headers_of(cmd) -> list:
     r = subprocess.run([args[0], *out, "-MM", str(cmd["file"])], cwd=cmd["dir"], capture_output=True,
                        text=True, check=True)
     deps = r.stdout.replace("\\\n", " ").split(":", 1)[1].split()
-    return [Path(cmd["dir"], d).resolve() for d in deps if not d.endswith(".c")]
+    # every file the compile opened except the compiled file itself: headers, and the .c files a
+    # wrapper includes (musl's src/math files behind tools/build_libm.py's sp_hidden/ wrappers)
+    return [q for q in (Path(cmd["dir"], d).resolve() for d in deps) if q != Path(cmd["file"]).resolve()]
 
 
 def portable_config(name: str, text: str) -> str:
@@ -159,11 +164,18 @@ def portable_config(name: str, text: str) -> str:
 
 def collect(map_file: Path, model_commands: Path, sundials_commands: Path, sundials_src: Path,
             sundials_build: Path, sundials_prefix: Path, fmi_headers: Path, generated: Path,
-            model_src: Path) -> SourceSet:
-    """The sources/ tree of the binary whose link map is map_file."""
+            model_src: Path, libm_dir: Path | None = None, libm_tree: Path | None = None) -> SourceSet:
+    """The sources/ tree of the binary whose link map is map_file. libm_dir/libm_tree: the
+    deterministic math library's build (compile_commands.json, lib/) and prepared source tree
+    (tools/build_libm.py), whose files go to sources/<libm_tree's name>/."""
     mcmds, scmds = _commands(model_commands), _commands(sundials_commands)
-    objects = linked_objects(map_file, [map_file.parent, sundials_prefix])
-    chosen = sources_of(objects, [mcmds, scmds])
+    roots, command_sets = [map_file.parent, sundials_prefix], [mcmds, scmds]
+    if libm_dir is not None:
+        roots.append(libm_dir)
+        command_sets.append(_commands(Path(libm_dir) / "compile_commands.json"))
+        libm_tree = Path(libm_tree).resolve()
+    objects = linked_objects(map_file, roots)
+    chosen = sources_of(objects, command_sets)
     sundials_src, sundials_build = sundials_src.resolve(), sundials_build.resolve()
     prefix_inc = (sundials_prefix / "include").resolve()
     fmi_headers, generated, model_src = fmi_headers.resolve(), generated.resolve(), model_src.resolve()
@@ -173,6 +185,8 @@ def collect(map_file: Path, model_commands: Path, sundials_commands: Path, sundi
         p = p.resolve()
         if p.is_relative_to(fmi_headers):
             return None                                   # the importer's FMI headers
+        if libm_tree is not None and p.is_relative_to(libm_tree):
+            return (PurePosixPath(libm_tree.name) / p.relative_to(libm_tree).as_posix()).as_posix()
         for base in (prefix_inc, sundials_build / "include", sundials_src / "include"):
             if p.is_relative_to(base):
                 return p.relative_to(base).as_posix()     # SUNDIALS' include tree at the root
