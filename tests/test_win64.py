@@ -10,21 +10,20 @@ Skips (with the reason) only where MinGW-w64 or Wine is not installed; ./run.sh 
 
 Agreement. Both binaries are the same C code compiled by the same GCC 12.2 for x86-64 (SSE2
 doubles, no x87, no FMA contraction), so every +, -, *, /, sqrt is the same IEEE-754 operation;
-what differs is the C library behind sin, cos, acos, exp, tanh and pow (glibc on linux64; on
-win64 msvcrt.dll, here Wine's), which may round differently in the last bit (~1e-16 relative).
-- ME (pure function evaluations at given states): 1e-9 relative to each quantity's range over the
-  cases; that is 1e7 times the last-bit differences, room for their growth through the forward
-  kinematics' Newton solve, and still far below anything physical. Measured: <= 2.2e-16.
+and every math function (sin, cos, sincos, acos, exp, expm1, tanh, pow, ... of the model and of
+SUNDIALS' step-size control) is the same C code too: musl 1.2.3's libm, linked statically into
+both binaries ahead of the system's libm (tools/build_libm.py; test_libm.py checks that neither
+binary imports a math function from libm.so.6 or msvcrt.dll). Before that, glibc and
+MinGW/msvcrt rounded sin/cos/acos/exp/tanh/pow differently in the last bit, and the adaptive
+integrators took different steps after ~126 steps of the replay (6e-7 m apart).
+- The issue's bound is 1e-9 relative to each quantity's scale (1e7 times a last-bit difference,
+  far below anything physical); each comparison checks it first, so a failure shows its size.
+- What is asserted beyond it: the results are bit for bit the same (ME evaluations, the 5000-step
+  CS replay with its stick-slip events, the continuation after a cross-platform resume). With one
+  math library there is nothing left that may round differently, so any difference at all means
+  a call escaped to a platform's own libm (or a compiler flag differs) and is a regression.
 - FMU state transfer: exact. The states a binary reads back from the other platform's serialized
   state equal, bit for bit, those the writer had (the format is explicit little-endian).
-- CS: the same last-bit differences, once they reach CVODE's step-size, Newton and
-  error-test decisions, make the two adaptive integrations take different (equally valid) steps:
-  measured, the replay is bit-identical for the first ~150 steps and then differs at the level of
-  the solver's own error (1e-7..1e-4 of a quantity's scale at cs.rtol = 1e-6). So the CS bound is
-  not 1e-9 but the solver's global error, measured on linux64 against the same replay at
-  cs.rtol = 1e-10: |win64 - linux64| <= 2 |linux64(1e-6) - linux64(1e-10)| + 1e-9 of the
-  scale, per unit (m, rad, Pa, N, m/s, rad/s). The first step after a cross-platform resume,
-  before the solvers' decisions part, agrees to 1e-9. Stuck flags agree at every step.
 """
 import os
 import shutil
@@ -152,10 +151,6 @@ def case(fmu_path, unzipped, tmp_path_factory):
     (d / "case_linux.txt").write_text(text.replace("RESOURCE", (unzipped / "resources").as_uri()))
     win_res = "file:///Z:" + str(unzipped / "resources").replace(os.sep, "/")
     (d / "case_win.txt").write_text(text.replace("RESOURCE", win_res))
-    tight = text.replace(f"{byname['cs.rtol'].valueReference} {_hex(1e-6)}", f"{byname['cs.rtol'].valueReference} {_hex(1e-10)}")
-    tight = tight.replace(f"{byname['cs.atol'].valueReference} {_hex(1e-6)}", f"{byname['cs.atol'].valueReference} {_hex(1e-10)}")
-    assert tight != text
-    (d / "case_linux_tight.txt").write_text(tight.replace("RESOURCE", (unzipped / "resources").as_uri()))
     return {"dir": d, "outputs": [v.name for v in outputs], "booleans": [v.name for v in bools],
             "units": [v.unit for v in outputs],
             "nx": nx, "nz": nz, "k_me": k_me}
@@ -225,8 +220,7 @@ def runs(tools, hosts, unzipped, case):
     return {"linux": lin, "win": win,
             "linux_from_win": run_linux(hosts, unzipped, case, "resume", d / "state_win.bin"),
             "win_from_linux": run_wine(tools, hosts, unzipped, case, "resume", d / "state_linux.bin"),
-            "linux_from_linux": run_linux(hosts, unzipped, case, "resume", d / "state_linux.bin"),
-            "linux_tight": run_linux(hosts, unzipped, case, "run", d / "state_tight.bin", "case_linux_tight.txt")}
+            "linux_from_linux": run_linux(hosts, unzipped, case, "resume", d / "state_linux.bin")}
 
 
 def test_both_platforms_return_the_same_statuses(runs):
@@ -263,6 +257,7 @@ def test_model_exchange_agrees(runs, case):
         assert np.all(np.isfinite(a))
         worst[tag] = max_rel(a, b)
         assert worst[tag] <= RTOL, (tag, worst[tag])
+        assert np.array_equal(a, b), (tag, "within 1e-9 but not bit-identical: a math call escaped musl?")
     assert len([k for k in lin if k[0] == "me_der"]) == case["k_me"]
     assert len(lin) == len(win)
     print("ME max relative difference win64 vs linux64:", {k: f"{v:.1e}" for k, v in worst.items()})
@@ -281,21 +276,18 @@ def per_unit(case, a, b):
 def test_cosimulation_agrees_over_the_default_scenario(runs, case):
     ka, a = series(runs["linux"], "cs")
     kb, b = series(runs["win"], "cs")
-    kt, t = series(runs["linux_tight"], "cs")
-    assert list(ka) == list(range(N_STEPS + 1)) and list(kb) == list(ka) and list(kt) == list(ka)
+    assert list(ka) == list(range(N_STEPS + 1)) and list(kb) == list(ka)
     assert np.all(np.isfinite(a)) and np.all(np.isfinite(b))
     names = case["outputs"]
     assert np.ptp(a[:, names.index("pose.z")]) > 1e-3       # the replay moves the platform
     diff = per_unit(case, a, b)
-    solver_error = per_unit(case, a, t)
     same = np.all(a == b, axis=1)
     first = int(np.argmin(same)) if not same.all() else N_STEPS + 1
     print(f"CS win64 vs linux64 over {N_STEPS} steps: bit-identical up to step {first - 1}; "
-          "per unit: " + ", ".join(f"{u} {v:.1e}" for u, v in diff.items()))
-    print("CS linux64 solver error (cs.rtol 1e-6 vs 1e-10) per unit: "
-          + ", ".join(f"{u} {v:.1e}" for u, v in solver_error.items()))
+          "max difference per unit: " + ", ".join(f"{u} {v:.1e}" for u, v in diff.items()))
     for u in diff:
-        assert diff[u] <= 2 * solver_error[u] + 1e-9, (u, diff[u], solver_error[u])
+        assert diff[u] <= RTOL, (u, diff[u], f"first differing step {first}")
+    assert same.all(), f"within 1e-9 but not bit-identical from step {first}: a math call escaped musl?"
 
 
 def test_stick_slip_events_happen_in_the_replay_identically(runs, case):
@@ -321,14 +313,12 @@ def test_rollback_and_deserialized_state_repeat_the_run_bit_for_bit(runs):
 
 
 def test_serialized_state_crosses_platforms_both_ways(runs, case):
-    """The state serialized by one binary, deserialized by the other: the same state bits, the
-    same next step (to 1e-9), the continuation within the solver's error (see the docstring)."""
+    """The state serialized by one binary, deserialized by the other: the same state bits, and the
+    continuation bit for bit the writer's own run (one math library: see the docstring)."""
     _, lin = series(runs["linux"], "cs")
-    _, tight = series(runs["linux_tight"], "cs")
     k, own = series(runs["linux_from_linux"], "resume")
     assert list(k) == list(range(MID + 1, N_STEPS + 1))
     assert np.array_equal(own, lin[MID + 1:])   # same platform: bit for bit
-    solver_error = per_unit(case, lin, tight)
     for reader, writer in (("linux_from_win", "win"), ("win_from_linux", "linux")):
         st = dict(runs[reader]["status"])
         assert st["resume_deserialize"] == FMI_OK and st["resume_set_fmustate"] == FMI_OK
@@ -338,13 +328,13 @@ def test_serialized_state_crosses_platforms_both_ways(runs, case):
         _, ref = series(runs[writer], "cs")
         k, r = series(runs[reader], "resume")
         assert list(k) == list(range(MID + 1, N_STEPS + 1))
-        first = per_unit(case, ref[MID + 1:MID + 2], r[:1])
-        assert max(first.values()) <= RTOL, (reader, first)
         cont = per_unit(case, ref[MID + 1:], r)
-        print(f"{reader}: state bits equal; first step {max(first.values()):.1e}; continuation vs the "
-              "writer's own run per unit: " + ", ".join(f"{u} {v:.1e}" for u, v in cont.items()))
+        same = bool(np.array_equal(ref[MID + 1:], r))
+        print(f"{reader}: state bits equal; continuation ({N_STEPS - MID} steps) vs the writer's own run: "
+              f"bit-identical {same}; per unit: " + ", ".join(f"{u} {v:.1e}" for u, v in cont.items()))
         for u in cont:
-            assert cont[u] <= 2 * solver_error[u] + 1e-9, (reader, u, cont[u], solver_error[u])
+            assert cont[u] <= RTOL, (reader, u, cont[u])
+        assert same, (reader, "within 1e-9 but not bit-identical: a math call escaped musl?")
 
 
 def test_dll_exports_only_fmi2_and_imports_only_system_dlls(tools, unzipped):
