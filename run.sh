@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # StewartPneumatic quick start.
 #   ./run.sh demo   set up (Python venv; system packages gcc, cmake, valgrind + libc6-dbg, mingw-w64,
-#                   wine64, dpkg-dev and a deb-src line for SUNDIALS' source package, clang, if missing),
+#                   wine64, dpkg-dev and a deb-src line for SUNDIALS' and musl's source packages, clang, if missing),
 #                   build dist/StewartPneumatic.fmu
 #                   and run the default scenario: results/default_scenario.csv and .png
 #   ./run.sh test   set up, build, and run the whole test suite
@@ -39,7 +39,7 @@ setup_system() {
         "$suite" > "$DEB_SRC_LIST"
       update=1
     else
-      echo "run.sh: warning: no deb-src line; tools/build_sundials.py needs one unless its cache holds the source" >&2
+      echo "run.sh: warning: no deb-src line; tools/build_sundials.py and tools/build_libm.py need one unless their cache holds the sources" >&2
     fi
   fi
   if [ ${#missing[@]} -gt 0 ] || [ $update = 1 ]; then
