@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Build dist/StewartPneumatic.fmu.
 
-For each platform, SUNDIALS 6.4.1 is built (once, cached) from Debian's source package by
-tools/build_sundials.py, then fmu_src/ is configured and built with CMake (Release,
+For each platform, SUNDIALS 6.4.1 and musl 1.2.3's libm are built (once, cached) from Debian's
+source packages by tools/build_sundials.py and tools/build_libm.py, then fmu_src/ is configured and built with CMake (Release,
 -Wall -Wextra -Werror, hidden visibility, SUNDIALS linked statically), and the FMU is zipped:
 
     modelDescription.xml            modelDescription/modelDescription.xml with <SourceFiles> set to
@@ -10,9 +10,14 @@ tools/build_sundials.py, then fmu_src/ is configured and built with CMake (Relea
     binaries/linux64/StewartPneumatic.so    gcc, always
     binaries/win64/StewartPneumatic.dll     x86_64-w64-mingw32-gcc, when MinGW-w64 is installed
     sources/        the model's C sources, the generated model_vars.h and the subset of SUNDIALS
-                    they use (tools/fmu_sources.py derives it from the link map): any C compiler
-                    builds the FMU from these alone (fmpy.build.build_platform_binary)
-    documentation/  index.html, the docs/ pages, licenses/ (SUNDIALS' BSD-3-Clause licence)
+                    and of musl's libm they use (tools/fmu_sources.py derives it from the link
+                    map): any C compiler builds the FMU from these alone
+                    (fmpy.build.build_platform_binary)
+    documentation/  index.html, the docs/ pages, licenses/ (SUNDIALS' BSD-3-Clause licence,
+                    musl's MIT licence)
+
+Every platform links musl 1.2.3's libm (tools/build_libm.py) ahead of the system's, so linux64 and
+win64 give the same bits (issue 10).
 
 and copies it to stewartpneumatic/StewartPneumatic.fmu, the package data `pip install .` ships.
 
