@@ -370,3 +370,14 @@ def test_sources_cross_compile_with_one_plain_mingw_command(tools, unzipped, tmp
     assert "fmi2DoStep" in exports and [e for e in exports if not e.startswith("fmi2")] == []
     imports = {line.split(":", 1)[1].strip() for line in out.splitlines() if "DLL Name:" in line}
     assert imports <= {"KERNEL32.dll", "msvcrt.dll", "ucrtbase.dll"}, imports
+    # musl's libm from sources/ took the place of msvcrt's math functions (test_libm.py checks
+    # the shipped DLL against the whole list of C math names)
+    functions = set()
+    for block in out.split("DLL Name:")[1:]:
+        for line in block.splitlines()[2:]:
+            if len(line.split()) < 3:
+                break                      # the end of this DLL's entries
+            functions.add(line.split()[2])
+    assert "malloc" in functions
+    assert not functions & {"sin", "cos", "sincos", "acos", "exp", "expm1", "tanh", "pow", "sqrt",
+                            "fmin", "fmax", "ceil", "scalbn"}, sorted(functions)
