@@ -43,19 +43,17 @@ CLI:     python3 tools/build_libm.py [--target linux64|win64 ...] [--force]
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
 import shutil
 import subprocess
 import sys
-import tarfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from build_sundials import _Lock, _run, _sha256, cache_root  # noqa: E402
+from build_sundials import _Lock, cache_root, cli, extract_orig, fetch_debian_source  # noqa: E402
 
 VERSION = "1.2.3"
 DEBIAN_VERSION = "1.2.3-1"
@@ -113,23 +111,8 @@ ENDIAN_TO = """\
 
 
 def fetch_source(root: Path) -> Path:
-    d = root / "debian-src"
-    tarball = d / ORIG_TARBALL
-    if not (tarball.exists() and (d / DSC).exists()):
-        d.mkdir(parents=True, exist_ok=True)
-        if not shutil.which("apt-get"):
-            raise RuntimeError("build_libm: apt-get not found; musl's source comes from Debian's "
-                               "source package (apt-get source musl)")
-        try:
-            _run(["apt-get", "source", "--download-only", f"musl={DEBIAN_VERSION}"], cwd=d, quiet=True)
-        except RuntimeError as e:
-            raise RuntimeError(
-                f"{e}\nbuild_libm: could not download Debian's source package musl={DEBIAN_VERSION}. "
-                "It needs a deb-src line for bookworm (run.sh adds one) and 'apt-get update'.") from None
-    got = _sha256(tarball)
-    if got != ORIG_SHA256:
-        raise RuntimeError(f"build_libm: {tarball} has SHA-256 {got}, expected {ORIG_SHA256}")
-    return d
+    return fetch_debian_source(root, "build_libm", "musl", DEBIAN_VERSION, ORIG_TARBALL, DSC, ORIG_SHA256,
+                               "musl's source")
 
 
 def unpack_source(root: Path) -> Path:
@@ -137,14 +120,8 @@ def unpack_source(root: Path) -> Path:
     if (src / ".unpacked").exists():
         return src
     d = fetch_source(root)
-    tmp = root / f"musl-{VERSION}-src.tmp"
-    shutil.rmtree(tmp, ignore_errors=True)
     shutil.rmtree(src, ignore_errors=True)
-    with tarfile.open(d / ORIG_TARBALL) as t:
-        t.extractall(tmp, filter="data")
-    (inner,) = list(tmp.iterdir())
-    inner.rename(src)
-    tmp.rmdir()
+    extract_orig(d / ORIG_TARBALL, src)
     (src / ".unpacked").write_text(DEBIAN_VERSION + "\n")
     return src
 
@@ -265,18 +242,7 @@ def build_libm(target: str = "linux64", cache_dir: Path | None = None, force: bo
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--target", action="append", choices=sorted(TARGETS),
-                    help="target platform (repeatable; default linux64)")
-    ap.add_argument("--cache-dir", type=Path, default=None)
-    ap.add_argument("--force", action="store_true", help="rebuild even if the cache matches")
-    ap.add_argument("--jobs", type=int, default=None)
-    a = ap.parse_args()
-    try:
-        for t in a.target or ["linux64"]:
-            print(build_libm(t, a.cache_dir, a.force, a.jobs))
-    except RuntimeError as e:
-        sys.exit(str(e))
+    cli(build_libm, __doc__, TARGETS)
 
 
 if __name__ == "__main__":

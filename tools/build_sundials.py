@@ -136,26 +136,44 @@ class _Lock:
         self.f.close()
 
 
-def fetch_source(root: Path) -> Path:
-    """The Debian source package in root/debian-src (downloaded once), checked by SHA-256."""
+def fetch_debian_source(root: Path, tool: str, package: str, version: str, tarball: str, dsc: str,
+                        sha256: str, what: str, hint: str = "run.sh adds one") -> Path:
+    """Debian's source package package=version in root/debian-src (downloaded once with
+    apt-get source), its orig tarball checked by SHA-256; tool names the caller in messages."""
     d = root / "debian-src"
-    tarball = d / ORIG_TARBALL
-    if not (tarball.exists() and (d / DSC).exists()):
+    orig = d / tarball
+    if not (orig.exists() and (d / dsc).exists()):
         d.mkdir(parents=True, exist_ok=True)
         if not shutil.which("apt-get"):
-            raise RuntimeError("build_sundials: apt-get not found; the SUNDIALS source comes from "
-                               "Debian's source package (apt-get source sundials)")
+            raise RuntimeError(f"{tool}: apt-get not found; {what} comes from "
+                               f"Debian's source package (apt-get source {package})")
         try:
-            _run(["apt-get", "source", "--download-only", f"sundials={DEBIAN_VERSION}"], cwd=d, quiet=True)
+            _run(["apt-get", "source", "--download-only", f"{package}={version}"], cwd=d, quiet=True)
         except RuntimeError as e:
             raise RuntimeError(
-                f"{e}\nbuild_sundials: could not download Debian's source package sundials={DEBIAN_VERSION}. "
-                "It needs a deb-src line for bookworm (run.sh adds "
-                "/etc/apt/sources.list.d/stewartpneumatic-deb-src.sources) and 'apt-get update'.") from None
-    got = _sha256(tarball)
-    if got != ORIG_SHA256:
-        raise RuntimeError(f"build_sundials: {tarball} has SHA-256 {got}, expected {ORIG_SHA256}")
+                f"{e}\n{tool}: could not download Debian's source package {package}={version}. "
+                f"It needs a deb-src line for bookworm ({hint}) and 'apt-get update'.") from None
+    got = _sha256(orig)
+    if got != sha256:
+        raise RuntimeError(f"{tool}: {orig} has SHA-256 {got}, expected {sha256}")
     return d
+
+
+def extract_orig(tarball: Path, src: Path) -> None:
+    """The orig tarball's one top-level directory unpacked as src (through src.tmp)."""
+    tmp = src.with_name(src.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    with tarfile.open(tarball) as t:
+        t.extractall(tmp, filter="data")
+    (inner,) = list(tmp.iterdir())
+    inner.rename(src)
+    tmp.rmdir()
+
+
+def fetch_source(root: Path) -> Path:
+    """The Debian source package in root/debian-src (downloaded once), checked by SHA-256."""
+    return fetch_debian_source(root, "build_sundials", "sundials", DEBIAN_VERSION, ORIG_TARBALL, DSC, ORIG_SHA256,
+                               "the SUNDIALS source", "run.sh adds /etc/apt/sources.list.d/stewartpneumatic-deb-src.sources")
 
 
 def unpack_source(root: Path) -> Path:
@@ -169,13 +187,7 @@ def unpack_source(root: Path) -> Path:
     if shutil.which("dpkg-source"):
         _run(["dpkg-source", "--no-check", "-x", d / DSC, src], quiet=True)
     else:  # no dpkg-dev: the orig tarball alone (Debian's patches touch only tests and CMake paths)
-        tmp = root / f"sundials-{VERSION}-src.tmp"
-        shutil.rmtree(tmp, ignore_errors=True)
-        with tarfile.open(d / ORIG_TARBALL) as t:
-            t.extractall(tmp, filter="data")
-        (inner,) = list(tmp.iterdir())
-        inner.rename(src)
-        tmp.rmdir()
+        extract_orig(d / ORIG_TARBALL, src)
     (src / ".unpacked").write_text(DEBIAN_VERSION + "\n")
     return src
 
@@ -233,9 +245,10 @@ def source_tree(cache_dir: Path | None = None) -> Path:
         return unpack_source(cache_root(cache_dir))
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--target", action="append", choices=sorted(TARGETS),
+def cli(build, doc: str, targets) -> None:
+    """The command line of a cached build: build(target, cache_dir, force, jobs) per --target."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--target", action="append", choices=sorted(targets),
                     help="target platform (repeatable; default linux64)")
     ap.add_argument("--cache-dir", type=Path, default=None)
     ap.add_argument("--force", action="store_true", help="rebuild even if the cache matches")
@@ -243,9 +256,13 @@ def main() -> None:
     a = ap.parse_args()
     try:
         for t in a.target or ["linux64"]:
-            print(build_sundials(t, a.cache_dir, a.force, a.jobs))
+            print(build(t, a.cache_dir, a.force, a.jobs))
     except RuntimeError as e:
         sys.exit(str(e))
+
+
+def main() -> None:
+    cli(build_sundials, __doc__, TARGETS)
 
 
 if __name__ == "__main__":
