@@ -29,3 +29,24 @@ def fmu_path() -> Path:
     if not FMU.exists():
         subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True)
     return FMU
+
+
+@pytest.fixture(scope="module")
+def unzipped(fmu_path, tmp_path_factory):
+    """The built FMU unzipped (a fresh directory per test module)."""
+    import zipfile
+    d = tmp_path_factory.mktemp("fmu_unzipped")
+    with zipfile.ZipFile(fmu_path) as z:
+        z.extractall(d)
+    return d
+
+
+@pytest.fixture(scope="module")
+def smooth_me(fmu_path):
+    """A Model Exchange instance with the smooth friction law (frictionModel = 1), initialised."""
+    from harness import Instance
+    i = Instance(fmu_path)
+    i.fmu.setInteger([i.vr["frictionModel"]], [1])
+    i.initialize()
+    yield i
+    i.free()

@@ -34,12 +34,8 @@ def random_state(rng):
 
 
 @pytest.fixture(scope="module")
-def inst(fmu_path):
-    i = Instance(fmu_path)
-    i.fmu.setInteger([i.vr["frictionModel"]], [1])
-    i.initialize()
-    yield i
-    i.free()
+def inst(smooth_me):
+    return smooth_me
 
 
 def test_forward_kinematics_matches_reference_pose(inst):

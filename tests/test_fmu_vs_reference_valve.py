@@ -42,12 +42,8 @@ def _pressure_draws(rng, P):
 
 
 @pytest.fixture(scope="module")
-def inst(fmu_path):
-    i = Instance(fmu_path)
-    i.fmu.setInteger([i.vr["frictionModel"]], [1])
-    i.initialize()
-    yield i
-    i.free()
+def inst(smooth_me):
+    return smooth_me
 
 
 def test_valve_defaults_in_fmu(inst):

@@ -16,7 +16,6 @@ import shutil
 import struct
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -38,14 +37,6 @@ def glibc_math_names() -> set:
     names = {line.split()[-1].split("@")[0] for line in out.splitlines() if line.split()[1:2] in (["T"], ["W"], ["i"])}
     assert {"sin", "cos", "sincos", "acos", "exp", "tanh", "pow", "sqrt", "fmin"} <= names
     return names
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu_path, tmp_path_factory):
-    d = tmp_path_factory.mktemp("fmu_libm")
-    with zipfile.ZipFile(fmu_path) as z:
-        z.extractall(d)
-    return d
 
 
 def test_linux64_binary_imports_no_math_function(unzipped):

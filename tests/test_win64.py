@@ -29,7 +29,6 @@ import os
 import shutil
 import struct
 import subprocess
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -76,14 +75,6 @@ def tools():
         print("SKIP:", reason)
         pytest.skip(reason)
     return wine_exe()
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu_path, tmp_path_factory):
-    d = tmp_path_factory.mktemp("fmu_win64")
-    with zipfile.ZipFile(fmu_path) as z:
-        z.extractall(d)
-    return d
 
 
 @pytest.fixture(scope="module")
