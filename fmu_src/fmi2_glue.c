@@ -1146,9 +1146,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         S->st.ev_valid = 0;
         if (info.ev_end) {
             S->st.ev = *info.ev_end;
-            sp_eval_joint_angles(&S->st.G, &S->st.ev);
+            /* a non-finite indicator: ensure_eval evaluates again and reports it */
+            S->st.ev_valid = sp_eval_complete(&S->st.P, &S->st.IP, &S->st.G, &S->st.M, S->st.x, &S->st.ev,
+                                              &S->st.ev_msg) == SP_OK;
             S->st.ev_status = SP_OK;
-            S->st.ev_valid = 1;
         }
     }
     fmi2Status st = ensure_eval(S, fn);

@@ -393,20 +393,24 @@ void sp_valve_flows(const SP_Params *P, const SP_IntParams *IP, double u, double
 
 #define SP_P_FLOOR_FRACTION 0.01 /* p_floor = 1 % of p_atm */
 
+/* The smaller of a and b, NaN if either is (unlike fmin, which drops a NaN: a non-finite
+ * indicator must show); inline, the indicators call it 24 times. */
+static inline double min_nan(double a, double b) { return (a < b || a != a) ? a : b; }
+
 /* z_dom of one leg: which = 0 chamber pressure, 1 leg length */
 static double leg_domain(const SP_Params *P, const double x[SP_NSTATES], int i, int *which) {
     double stroke = P->d_max - P->d_min, p_d = x[SP_IDX(i, SP_K_P_D)], d = x[SP_IDX(i, SP_K_D)];
-    double p_min = fmin(P->p_m + p_d / 2, P->p_m - p_d / 2);
+    double p_min = min_nan(P->p_m + p_d / 2, P->p_m - p_d / 2);
     double zp = (p_min - SP_P_FLOOR_FRACTION * P->p_atm) / P->p_atm;
-    double zd = fmin(d - (P->d_min - SP_D_MARGIN * stroke), (P->d_max + SP_D_MARGIN * stroke) - d) / stroke;
+    double zd = min_nan(d - (P->d_min - SP_D_MARGIN * stroke), (P->d_max + SP_D_MARGIN * stroke) - d) / stroke;
     *which = zd < zp;
-    return fmin(zp, zd);
+    return min_nan(zp, zd);
 }
 
 double sp_domain_indicator(const SP_Params *P, const double x[SP_NSTATES]) {
     double z = INFINITY;
     int which;
-    for (int i = 0; i < SP_NLEGS; i++) z = fmin(z, leg_domain(P, x, i, &which));
+    for (int i = 0; i < SP_NLEGS; i++) z = min_nan(z, leg_domain(P, x, i, &which));
     return z;
 }
 
@@ -630,9 +634,19 @@ void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M
     z[SP_EV_DOMAIN] = sp_domain_indicator(P, x);
 }
 
+static SP_Status check_indicators(const SP_Eval *ev, SP_Msg *msg) {
+    for (int k = 0; k < SP_NEVENTS; k++)
+        if (!isfinite(ev->z[k])) {
+            set_msg(msg, "event indicator %d is not finite", k + 1);
+            return SP_DOMAIN;
+        }
+    return SP_OK;
+}
+
+/* full = 0: without the event indicators and the joint angles (sp_eval_rhs) */
 static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                       const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
-                      SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg, int joint_angles) {
+                      SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg, int full) {
     const double stroke = P->d_max - P->d_min;
     double d[SP_NLEGS], d_dot[SP_NLEGS];
     for (int i = 0; i < SP_NLEGS; i++) {
@@ -781,11 +795,11 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
             sp_dot(K.s[i], ai) + (sp_dot(ui, ui) - d_dot[i] * d_dot[i]) / d[i];
     }
 
-    sp_indicators(P, IP, M, x, ev->z);
+    if (full) sp_indicators(P, IP, M, x, ev->z);
     memcpy(ev->out.pose, pose, sizeof pose);
     memcpy(ev->out.vel, v, 3 * sizeof(double));
     memcpy(ev->out.omega, w, 3 * sizeof(double));
-    if (joint_angles) sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
+    if (full) sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
     for (int k = 0; k < SP_NSTATES; k++)
         if (!isfinite(ev->dx[k])) {
             set_msg(msg, "the derivative of leg[%d].%s is not finite", k / 5 + 1,
@@ -799,12 +813,7 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
             set_msg(msg, "an output is not finite (field %u of the outputs)", (unsigned)k);
             return SP_DOMAIN;
         }
-    for (int k = 0; k < SP_NEVENTS; k++)
-        if (!isfinite(ev->z[k])) {
-            set_msg(msg, "event indicator %d is not finite", k + 1);
-            return SP_DOMAIN;
-        }
-    return SP_OK;
+    return full ? check_indicators(ev, msg) : SP_OK;
 }
 
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
@@ -813,10 +822,13 @@ SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry 
     return eval(P, IP, G, M, in, x, cache, ev, msg, 1);
 }
 
-void sp_eval_joint_angles(const SP_Geometry *G, SP_Eval *ev) {
+SP_Status sp_eval_complete(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
+                          const SP_Modes *M, const double x[SP_NSTATES], SP_Eval *ev, SP_Msg *msg) {
     SP_Kin K;
     sp_ik(G, ev->out.pose, &K); /* the pose's kinematics, as forward kinematics returned them */
     sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
+    sp_indicators(P, IP, M, x, ev->z);
+    return check_indicators(ev, msg);
 }
 
 SP_Status sp_eval_rhs(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,

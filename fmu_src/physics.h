@@ -200,14 +200,17 @@ void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                   const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                   SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
-/* sp_eval for integrators: the same dx, z, F_app and outputs bit for bit, except the joint
- * angles ev->out.theta_A/theta_B, which are not computed (outputs only, no state depends on
- * them; their acos calls are ~7 % of an evaluation). */
-/* The joint angles of ev's pose (what sp_eval adds to sp_eval_rhs). */
-void sp_eval_joint_angles(const SP_Geometry *G, SP_Eval *ev);
+/* sp_eval for integrators: the same dx, F_app and outputs bit for bit, except the joint
+ * angles ev->out.theta_A/theta_B and the event indicators ev->z, which are not computed (no
+ * derivative depends on them: the joint angles' acos calls are ~7 % of an evaluation, and root
+ * finding computes the indicators itself, sp_indicators). */
 SP_Status sp_eval_rhs(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                       const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                       SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
+/* What sp_eval adds to sp_eval_rhs at the same x and modes: the joint angles of ev's pose and
+ * the event indicators (SP_DOMAIN if one is not finite); then ev is sp_eval's, bit for bit. */
+SP_Status sp_eval_complete(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
+                          const SP_Modes *M, const double x[SP_NSTATES], SP_Eval *ev, SP_Msg *msg);
 /* The fastest physical time scale of the model [s] (docs/model.md, "Work bound"): the shortest
  * of 1/omega of the stiffest oscillator (piston on rod, end stop and air springs; platform on
  * the rods) and of the damping times of the piston. Valid parameters (sp_check_params). */

@@ -310,9 +310,10 @@ static void test_stick_slip(SP_Params P, SP_Inputs in) {
           "end stop force not applied with the flag");
 }
 
-/* sp_indicators (root finding, no kinematics) and sp_eval_rhs (integrators, no joint angles)
- * give exactly what sp_eval gives, at random states near the equilibrium in random modes, for
- * both friction models and both valves. */
+/* sp_indicators (root finding, no kinematics) and sp_eval_rhs (integrators, no joint angles
+ * and no indicators) give exactly what sp_eval gives, and sp_eval_rhs + sp_eval_complete all of
+ * it, at random states near the equilibrium in random modes, for both friction models and both
+ * valves. */
 static void test_indicators_and_rhs_eval(SP_Params P, SP_Inputs in) {
     SP_Geometry G;
     SP_FKCache cache = {0};
@@ -344,10 +345,14 @@ static void test_indicators_and_rhs_eval(SP_Params P, SP_Inputs in) {
         sp_indicators(&P, IP, &M, x, z);
         CHECK(s1 == SP_OK && s2 == SP_OK, "trial %d: eval %d / %d: %s", trial, s1, s2, msg.text);
         CHECK(memcmp(z, e1.z, sizeof z) == 0, "trial %d: sp_indicators differs from sp_eval's z", trial);
-        CHECK(memcmp(e1.dx, e2.dx, sizeof e1.dx) == 0 && memcmp(e1.z, e2.z, sizeof e1.z) == 0 &&
-                  memcmp(e1.out.pose, e2.out.pose, sizeof e1.out.pose) == 0 &&
-                  memcmp(e1.out.F, e2.out.F, sizeof e1.out.F) == 0,
+        CHECK(memcmp(e1.dx, e2.dx, sizeof e1.dx) == 0 && memcmp(e1.out.pose, e2.out.pose, sizeof e1.out.pose) == 0 &&
+                  memcmp(e1.out.F, e2.out.F, sizeof e1.out.F) == 0 && memcmp(e1.F_app, e2.F_app, sizeof e1.F_app) == 0,
               "trial %d: sp_eval_rhs differs from sp_eval", trial);
+        CHECK(sp_eval_complete(&P, IP, &G, &M, x, &e2, &msg) == SP_OK, "trial %d: %s", trial, msg.text);
+        CHECK(memcmp(e1.z, e2.z, sizeof e1.z) == 0 && memcmp(e1.out.theta_A, e2.out.theta_A, sizeof e1.out.theta_A) == 0 &&
+                  memcmp(e1.out.theta_B, e2.out.theta_B, sizeof e1.out.theta_B) == 0 &&
+                  memcmp(&e1.out, &e2.out, sizeof e1.out) == 0,
+              "trial %d: sp_eval_rhs + sp_eval_complete differs from sp_eval", trial);
     }
 }
 
