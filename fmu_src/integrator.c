@@ -82,10 +82,19 @@ struct SP_Integrator {
     SP_IntStats stats;
 };
 
+static int same_modes(const SP_Modes *a, const SP_Modes *b);
+
 static int rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
     (void)t;
     SP_Integrator *I = (SP_Integrator *)ud;
     const SP_ModelRef *m = I->m;
+    /* the evaluation at this very state and modes is at hand (the method's first call at the
+     * communication point after at_rest_now's, say): the same bits as a new one */
+    if (I->ev_x_valid && memcmp(I->ev_x, NV_DATA_S(y), sizeof I->ev_x) == 0 && same_modes(&I->ev_modes, m->M)) {
+        I->stats.rhs_reused++;
+        memcpy(NV_DATA_S(ydot), I->ev.dx, sizeof I->ev.dx);
+        return 0;
+    }
     I->stats.rhs++;
     I->rhs_status = sp_eval_rhs(m->P, m->IP, m->G, m->M, m->in, NV_DATA_S(y), m->fk, &I->ev, &I->rhs_msg);
     I->ev_x_valid = I->rhs_status == SP_OK;
@@ -233,7 +242,9 @@ SP_Status sp_integrator_new(SP_Integrator **out, SP_Msg *msg) {
     if (ok) {
         I->y = N_VNew_Serial(SP_NSTATES, I->ctx);
         I->abstol = N_VNew_Serial(SP_NSTATES, I->ctx);
-        ok = I->y && I->abstol;
+        /* fused vector operations: a linear combination of the stages in one pass instead of a
+         * chain of scale and axpy calls (the methods' vectors are clones of y and inherit it) */
+        ok = I->y && I->abstol && N_VEnableFusedOps_Serial(I->y, SUNTRUE) == 0;
     }
     if (!ok) {
         snprintf(msg->text, sizeof msg->text, "could not set up SUNDIALS");
@@ -424,16 +435,19 @@ static int at_rest_now(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             !(fabs(vd) * h <= SP_REST_FRAC * (sp->rtol * fabs(x[kd]) + sp->atol * m->nominal[kd])))
             return 0;
     }
-    const SP_Eval *ev = ev0;
-    if (!ev) {
+    /* the evaluation at x: the caller's, or a new one; either is then the method's first */
+    if (ev0) {
+        I->ev = *ev0;
+    } else {
         I->stats.rhs++;
-        I->ev_x_valid = 0;
         if (sp_eval_rhs(m->P, m->IP, m->G, m->M, m->in, x, m->fk, &I->ev, &I->rhs_msg) != SP_OK) return 0;
-        ev = &I->ev;
     }
+    memcpy(I->ev_x, x, sizeof I->ev_x);
+    I->ev_modes = *m->M;
+    I->ev_x_valid = 1;
     for (int k = 0; k < SP_NSTATES; k++) {
         double w = sp->rtol * fabs(x[k]) + sp->atol * m->nominal[k];
-        if (!(fabs(ev->dx[k]) * h <= SP_REST_FRAC * w)) return 0;
+        if (!(fabs(I->ev.dx[k]) * h <= SP_REST_FRAC * w)) return 0;
     }
     return 1;
 }

@@ -58,7 +58,8 @@ typedef struct {
     int n_events;
     long n_steps;
     int at_rest;
-    /* not NULL: the integrator's evaluation (sp_eval_rhs: all but the joint angles) at the end
+    /* not NULL: the integrator's evaluation (sp_eval_rhs: all but the joint angles and the event
+     * indicators, which sp_eval_complete adds) at the end
      * point x, in the final modes, with the instance's FK cache as it is now: bit for bit what
      * evaluating there again would give. Valid until the next call with this integrator. */
     const SP_Eval *ev_end;
@@ -102,9 +103,11 @@ typedef struct {
     void (*on_switch)(void *ctx, double t, int to, long rhs_evals);
 } SP_ModelRef;
 
-/* Cumulative work counters of an integrator (diagnostics for benchmarks; not model state). */
+/* Cumulative work counters of an integrator (diagnostics for benchmarks; not model state).
+ * rhs: model evaluations; rhs_reused: right-hand-side calls answered with the evaluation at hand
+ * at the same state and modes (not counted in rhs). */
 typedef struct {
-    long calls, rest_shortcuts, rhs, roots, jacs, steps, lin_setups, switches_to_implicit,
+    long calls, rest_shortcuts, rhs, rhs_reused, roots, jacs, steps, lin_setups, switches_to_implicit,
         switches_to_explicit;
 } SP_IntStats;
 
