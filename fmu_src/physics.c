@@ -22,6 +22,22 @@ static void set_msg(SP_Msg *msg, const char *fmt, ...) {
 
 static const char *const STATE_NAMES[5] = {"p_d", "x_pos", "x_pos_dot", "d", "d_dot"};
 
+/* Index of the first non-finite of v[0..n-1], or -1. The common all-finite case is one
+ * branch-free pass: v - v is +0 for a finite v and NaN otherwise, summed in four independent
+ * lanes (the compiler vectorises them); an evaluation checks about 120 values, which one isfinite
+ * branch per value made 6 % of it. */
+static int first_nonfinite(const double *v, int n) {
+    double a[4] = {0.0, 0.0, 0.0, 0.0};
+    int k = 0;
+    for (; k + 4 <= n; k += 4)
+        for (int j = 0; j < 4; j++) a[j] += v[k + j] - v[k + j];
+    for (; k < n; k++) a[0] += v[k] - v[k];
+    if ((a[0] + a[1]) + (a[2] + a[3]) == 0.0) return -1;
+    for (k = 0; k < n; k++)
+        if (!isfinite(v[k])) return k;
+    return -1;
+}
+
 /* ---- parameters ------------------------------------------------------------------------- */
 
 SP_Status sp_check_params(const SP_Params *P, SP_Msg *msg) {
@@ -649,12 +665,12 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
                       SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg, int full) {
     const double stroke = P->d_max - P->d_min;
     double d[SP_NLEGS], d_dot[SP_NLEGS];
+    int bad = first_nonfinite(x, SP_NSTATES);
+    if (bad >= 0) {
+        set_msg(msg, "state leg[%d].%s is not finite", bad / 5 + 1, STATE_NAMES[bad % 5]);
+        return SP_DOMAIN;
+    }
     for (int i = 0; i < SP_NLEGS; i++) {
-        for (int k = 0; k < 5; k++)
-            if (!isfinite(x[SP_IDX(i, k)])) {
-                set_msg(msg, "state leg[%d].%s is not finite", i + 1, STATE_NAMES[k]);
-                return SP_DOMAIN;
-            }
         d[i] = x[SP_IDX(i, SP_K_D)];
         d_dot[i] = x[SP_IDX(i, SP_K_D_DOT)];
         if (d[i] < P->d_min - SP_D_MARGIN * stroke || d[i] > P->d_max + SP_D_MARGIN * stroke) {
@@ -800,19 +816,15 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
     memcpy(ev->out.vel, v, 3 * sizeof(double));
     memcpy(ev->out.omega, w, 3 * sizeof(double));
     if (full) sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
-    for (int k = 0; k < SP_NSTATES; k++)
-        if (!isfinite(ev->dx[k])) {
-            set_msg(msg, "the derivative of leg[%d].%s is not finite", k / 5 + 1,
-                    STATE_NAMES[k % 5]);
-            return SP_DOMAIN;
-        }
+    if ((bad = first_nonfinite(ev->dx, SP_NSTATES)) >= 0) {
+        set_msg(msg, "the derivative of leg[%d].%s is not finite", bad / 5 + 1, STATE_NAMES[bad % 5]);
+        return SP_DOMAIN;
+    }
     /* outputs and event indicators too: a result that overflows is not returned as valid */
-    const double *o = (const double *)&ev->out;
-    for (size_t k = 0; k < sizeof ev->out / sizeof(double); k++)
-        if (!isfinite(o[k])) {
-            set_msg(msg, "an output is not finite (field %u of the outputs)", (unsigned)k);
-            return SP_DOMAIN;
-        }
+    if ((bad = first_nonfinite((const double *)&ev->out, (int)(sizeof ev->out / sizeof(double)))) >= 0) {
+        set_msg(msg, "an output is not finite (field %d of the outputs)", bad);
+        return SP_DOMAIN;
+    }
     return full ? check_indicators(ev, msg) : SP_OK;
 }
 

@@ -356,6 +356,36 @@ static void test_indicators_and_rhs_eval(SP_Params P, SP_Inputs in) {
     }
 }
 
+/* A non-finite state is refused with its name, wherever it is in x (the check is one pass over
+ * blocks of four and a tail), and a non-finite input that reaches a derivative is refused. */
+static void test_nonfinite_refused(SP_Params P, SP_Inputs in) {
+    SP_Geometry G;
+    SP_FKCache cache = {0};
+    SP_Msg msg;
+    SP_Modes M = {{1, 1, 1, 1, 1, 1}, {0}, {0}};
+    SP_Eval ev;
+    double x0[SP_NSTATES];
+    sp_geometry(&P, &G);
+    CHECK(sp_initial_state(&P, &G, &in, x0, &cache, &msg) == SP_OK, "%s", msg.text);
+    const SP_IntParams IP = {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL};
+    static const char *const NAMES[5] = {"p_d", "x_pos", "x_pos_dot", "d", "d_dot"};
+    const double bad[3] = {NAN, INFINITY, -INFINITY};
+    for (int k = 0; k < SP_NSTATES; k++) {
+        double x[SP_NSTATES];
+        memcpy(x, x0, sizeof x);
+        x[k] = bad[k % 3];
+        SP_FKCache c = cache;
+        char want[64];
+        snprintf(want, sizeof want, "state leg[%d].%s is not finite", k / 5 + 1, NAMES[k % 5]);
+        CHECK(sp_eval(&P, &IP, &G, &M, &in, x, &c, &ev, &msg) == SP_DOMAIN && strstr(msg.text, want),
+              "state %d: %s", k, msg.text);
+    }
+    SP_FKCache c = cache;
+    in.F_ext[2] = INFINITY;
+    CHECK(sp_eval(&P, &IP, &G, &M, &in, x0, &c, &ev, &msg) == SP_DOMAIN && strstr(msg.text, "is not finite"),
+          "infinite force: %s", msg.text);
+}
+
 /* The ISO 6358 orifice and the 5/3 valve (docs/model.md 8.1-8.2). */
 static void test_valve(const SP_Params *P) {
     const SP_IntParams PHYS = {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL};
@@ -422,5 +452,6 @@ int main(void) {
     test_valve(&P);
     test_stick_slip(P, in);
     test_indicators_and_rhs_eval(P, in);
+    test_nonfinite_refused(P, in);
     return check_summary();
 }
