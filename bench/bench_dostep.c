@@ -21,10 +21,7 @@
  *   build/release/bench_dostep [steps [methods [scenarios]]]
  *   e.g. bench_dostep 5000 auto,bdf moving,rest        (default: 5000, all methods, all scenarios)
  * Wall times on a shared machine are noisy: run it several times (min/median of the runs), or use
- * `valgrind --tool=callgrind` for load-independent instruction counts (bench/step_instructions.py).
- * The first line printed is a host check: the time of one multiply-add in a dependent chain (8
- * cycles of latency on x86-64 without FMA), which shows how fast the (virtual) CPU runs at the
- * moment, so that wall times from different runs and machines can be compared. */
+ * `valgrind --tool=callgrind` for load-independent instruction counts (bench/step_instructions.py). */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stdio.h>
@@ -150,26 +147,8 @@ static int listed(const char *list, const char *name) {
     return 0;
 }
 
-/* ns per multiply-add of a dependent chain, best of 5 runs of 2e6 (about 30 ms in all) */
-static double host_check_ns(void) {
-    volatile double a0 = 0.9999999, b0 = 1e-7;
-    double best = INFINITY, x = 1.0;
-    for (int r = 0; r < 5; r++) {
-        double a = a0, b = b0, t0 = now();
-        for (long k = 0; k < 2000000; k++) x = x * a + b;
-        double t = now() - t0;
-        if (t < best) best = t;
-    }
-    volatile double sink = x;
-    (void)sink;
-    return best / 2e6 * 1e9;
-}
-
 int main(int argc, char **argv) {
     long n = argc > 1 ? atol(argv[1]) : 5000;
-    double ns = host_check_ns();
-    printf("host check: %.3f ns per dependent multiply-add (8 cycles of latency: %.2f GHz effective)\n", ns,
-           8.0 / ns);
     const char *methods = argc > 2 ? argv[2] : NULL, *scenarios = argc > 3 ? argv[3] : NULL;
     if (n < 1) n = 1;
     for (int s = 0; s < 6; s++)
