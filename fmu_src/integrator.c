@@ -59,7 +59,7 @@
 struct SP_Integrator {
     SUNContext ctx;
     void *cvode, *erk, *ark; /* created on first use */
-    N_Vector y, abstol;
+    N_Vector y, abstol, ele, ewt; /* ele, ewt: the last step's local error estimate and weights */
     SUNMatrix A_cv, A_ark;
     SUNLinearSolver LS_cv, LS_ark;
     const SP_ModelRef *m; /* the model of the current sp_integrate call */
@@ -245,6 +245,9 @@ SP_Status sp_integrator_new(SP_Integrator **out, SP_Msg *msg) {
         /* fused vector operations: a linear combination of the stages in one pass instead of a
          * chain of scale and axpy calls (the methods' vectors are clones of y and inherit it) */
         ok = I->y && I->abstol && N_VEnableFusedOps_Serial(I->y, SUNTRUE) == 0;
+        I->ele = ok ? N_VClone(I->y) : NULL;
+        I->ewt = ok ? N_VClone(I->y) : NULL;
+        ok = ok && I->ele && I->ewt;
     }
     if (!ok) {
         snprintf(msg->text, sizeof msg->text, "could not set up SUNDIALS");
@@ -313,6 +316,8 @@ void sp_integrator_free(SP_Integrator *I) {
     if (I->A_ark) SUNMatDestroy(I->A_ark);
     if (I->y) N_VDestroy(I->y);
     if (I->abstol) N_VDestroy(I->abstol);
+    if (I->ele) N_VDestroy(I->ele);
+    if (I->ewt) N_VDestroy(I->ewt);
     if (I->ctx) SUNContext_Free(&I->ctx);
     free(I);
 }
@@ -350,6 +355,35 @@ static int one_step(SP_Integrator *I, int method, double t1, realtype *tr, realt
     return flag;
 }
 
+/* The first step of the next communication step, from a step of size h_last just taken. What
+ * ARKODE proposes after the last step of a communication step is clipped to what was left of it
+ * (the stop time): carried as the next step's first step, that cut every next step in two, 0.23 +
+ * 0.77 ms, 0.77 + 0.23 ms, ... where the method can often take it whole (4 model evaluations
+ * instead of 7). So the proposal is made here from the largest step of the run, its local error
+ * estimate and weights (ARKODE's), as eta = safety (bias dsm)^(-1/(p+2)), p the embedded order, at
+ * most the growth factor, with ARKODE's default safety, bias and growth. The exponent is the
+ * cautious one: the error estimate of the explicit pair grows as h^(p+1) only while h is well
+ * inside the stability region of the 230 Hz piston modes; near its edge (about 1 ms) it grows
+ * faster, and the asymptotic 1/(p+1) proposed 1 ms steps that failed the error test in the
+ * default scenario's calm phases (measured: 9.2 model evaluations per step against 7.9 with
+ * 1/(p+2), and 8.6 with the clipped proposal). Only the first step is chosen here; every step is
+ * accepted or rejected, and every later one chosen, by ARKODE. 0 if unavailable. */
+#define SP_H_SAFETY 0.96
+#define SP_H_BIAS 1.5
+#define SP_H_GROWTH 20.0
+static double first_step_proposal(SP_Integrator *I, int method, double h_last) {
+    int ok = method == SP_CS_EXPLICIT
+                 ? ERKStepGetEstLocalErrors(I->erk, I->ele) == ARK_SUCCESS &&
+                       ERKStepGetErrWeights(I->erk, I->ewt) == ARK_SUCCESS
+                 : ARKStepGetEstLocalErrors(I->ark, I->ele) == ARK_SUCCESS &&
+                       ARKStepGetErrWeights(I->ark, I->ewt) == ARK_SUCCESS;
+    if (!ok) return 0.0;
+    const int p = 2; /* embedded order of both tables (SP_ERK_TABLE, SP_DIRK_TABLE: *_4_2_3) */
+    double dsm = N_VWrmsNorm(I->ele, I->ewt), eta = SP_H_GROWTH;
+    if (dsm > 0) eta = fmin(SP_H_GROWTH, SP_H_SAFETY * pow(SP_H_BIAS * dsm, -1.0 / (p + 2)));
+    return isfinite(eta) && eta > 0 ? eta * h_last : 0.0;
+}
+
 /* One integration run of a method from (t, y) towards t1, stopping at the first root, one
  * internal step at a time so that the work budget (at most `budget` steps) is counted here and
  * a collapse of the step size is seen at once. Returns a RUN_* failure, another SUNDIALS
@@ -360,6 +394,7 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, c
     int flag = 0;
     long n = 0;
     realtype tr = t, hc = 0.0, hl = 0.0;
+    double best_h = 0.0, best_prop = 0.0; /* the largest step of the run and its proposal */
     double hmax = sp->h_max > 0 ? sp->h_max : 0.0;
     if (method == SP_CS_BDF) {
         if (!ensure_cvode(I)) return RUN_SETUP;
@@ -395,6 +430,10 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, c
             break;
         }
         n++;
+        if (method != SP_CS_BDF && fabs((double)hl) >= best_h) {
+            best_h = fabs((double)hl);
+            best_prop = first_step_proposal(I, method, best_h);
+        }
         if (I->rhs_failed_step && fabs((double)hl) < wb->h_collapse) {
             /* the model failed beyond tr and the step size collapsed: the trajectory runs into
              * the edge of the domain at tr, which no smaller communication step gets past */
@@ -416,6 +455,7 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, c
         I->stats.lin_setups += nl;
         I->carry->jac_age += n;
     }
+    if (flag == CV_TSTOP_RETURN && method != SP_CS_BDF && best_prop > hc) hc = best_prop;
     I->stats.steps += n;
     *nst = n;
     *tret = (double)tr;
