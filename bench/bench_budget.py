@@ -39,38 +39,34 @@ def timed_failure(a, h):
     return time.perf_counter() - t0, ok
 
 
+def repeat_failing_step(a, h, repeat):
+    """From the last state before the step of size h that fails (stepping while they succeed),
+    that step again `repeat` times: its wall times and the last message."""
+    while True:  # up to the last good point
+        s = a.fmu.getFMUstate()
+        t, ok = timed_failure(a, h)
+        if not ok:
+            break
+        a.time += h
+    times = []
+    for _ in range(repeat):
+        a.fmu.setFMUstate(s)
+        times.append(timed_failure(a, h)[0])
+    return times, a.texts()[-1]
+
+
 def case_held_valve(repeat):
     a = CSInstance(FMU)
     _init(a)
     a.set_named({"u[1]": -10.0})
-    while True:  # up to the last good point
-        s = a.fmu.getFMUstate()
-        t, ok = timed_failure(a, 0.01)
-        if not ok:
-            break
-        a.time += 0.01
-    times = []
-    for _ in range(repeat):
-        a.fmu.setFMUstate(s)
-        times.append(timed_failure(a, 0.01)[0])
-    return times, a.texts()[-1]
+    return repeat_failing_step(a, 0.01, repeat)
 
 
 def case_soft_stop(repeat):
     a = CSInstance(FMU)
     a.initialize(params={"k_stop": 1.0})
     a.set_named({"u[1]": 10.0})
-    while True:
-        s = a.fmu.getFMUstate()
-        t, ok = timed_failure(a, 0.01)
-        if not ok:
-            break
-        a.time += 0.01
-    times = []
-    for _ in range(repeat):
-        a.fmu.setFMUstate(s)
-        times.append(timed_failure(a, 0.01)[0])
-    return times, a.texts()[-1]
+    return repeat_failing_step(a, 0.01, repeat)
 
 
 def case_force(repeat):
