@@ -207,22 +207,25 @@ FORGED = [
 ]
 
 
-@pytest.mark.parametrize("name,forge,needle", FORGED, ids=[f[0] for f in FORGED])
-def test_forged_field_of_a_serialized_state_is_refused_naming_it(fmu_path, name, forge, needle):
-    a = _cs_running(fmu_path)
-    blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
-    # control: the helper's re-sealed, unchanged buffer is accepted (so a refusal below is the
-    # field's, not the checksum's)
-    a.fmu.setFMUstate(a.fmu.deSerializeFMUstate(StateBuffer(blob).sealed()))
-    buf = StateBuffer(blob)
+def _forged_buffer_is_refused(a, buf, forge, needle):
+    """The re-sealed, unchanged buffer is accepted (so a refusal is the field's, not the
+    checksum's); forged by `forge` and re-sealed it is refused with fmi2Error and a message
+    containing `needle`; the instance is then unchanged and usable."""
+    a.fmu.setFMUstate(a.fmu.deSerializeFMUstate(buf.sealed()))
     forge(buf, a)
     with pytest.raises(FMICallException) as e:
         a.fmu.deSerializeFMUstate(buf.sealed())
     assert e.value.status == ERROR
     msg = a.texts()[-1]
     assert msg.startswith("fmi2DeSerializeFMUstate: FMU state refused: ") and needle in msg, msg
-    a.step(1e-3)  # the instance is unchanged and usable
+    a.step(1e-3)
     a.free()
+
+
+@pytest.mark.parametrize("name,forge,needle", FORGED, ids=[f[0] for f in FORGED])
+def test_forged_field_of_a_serialized_state_is_refused_naming_it(fmu_path, name, forge, needle):
+    a = _cs_running(fmu_path)
+    _forged_buffer_is_refused(a, StateBuffer(a.fmu.serializeFMUstate(a.fmu.getFMUstate())), forge, needle)
 
 
 def _set_field(name, value, f64=False):
@@ -273,15 +276,7 @@ def test_forged_carry_of_a_serialized_state_is_refused_naming_it(fmu_path, name,
     if method == "implicit":  # there is a cached Jacobian to forge
         assert struct.unpack_from("<i", buf.b, buf.off["jac_valid"])[0] == 1
         assert len(buf.b) == buf.off["J"] + 8 * 30 * 30 + 4
-    a.fmu.setFMUstate(a.fmu.deSerializeFMUstate(buf.sealed()))  # control: unchanged is accepted
-    forge(buf, a)
-    with pytest.raises(FMICallException) as e:
-        a.fmu.deSerializeFMUstate(buf.sealed())
-    assert e.value.status == ERROR
-    msg = a.texts()[-1]
-    assert msg.startswith("fmi2DeSerializeFMUstate: FMU state refused: ") and needle in msg, msg
-    a.step(1e-3)  # the instance is unchanged and usable
-    a.free()
+    _forged_buffer_is_refused(a, buf, forge, needle)
 
 
 def test_old_format_version_is_refused_naming_the_versions(fmu_path):
