@@ -82,7 +82,11 @@ struct SP_Integrator {
     SP_IntStats stats;
 };
 
-static int same_modes(const SP_Modes *a, const SP_Modes *b);
+static int same_modes(const SP_Modes *a, const SP_Modes *b) {
+    for (int i = 0; i < SP_NLEGS; i++)
+        if (a->slip[i] != b->slip[i] || a->lower[i] != b->lower[i] || a->upper[i] != b->upper[i]) return 0;
+    return 1;
+}
 
 static int rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
     (void)t;
@@ -119,19 +123,9 @@ static int roots(realtype t, N_Vector y, realtype *g, void *ud) {
     const SP_ModelRef *m = I->m;
     I->stats.roots++;
     sp_indicators(m->P, m->IP, m->M, NV_DATA_S(y), g);
-    for (int k = 0; k < SP_NEVENTS; k++)
-        if (!isfinite(g[k])) {
-            snprintf(I->rhs_msg.text, sizeof I->rhs_msg.text, "event indicator %d is not finite", k + 1);
-            I->rhs_status = SP_DOMAIN;
-            return -1;
-        }
-    return 0;
-}
-
-static int same_modes(const SP_Modes *a, const SP_Modes *b) {
-    for (int i = 0; i < SP_NLEGS; i++)
-        if (a->slip[i] != b->slip[i] || a->lower[i] != b->lower[i] || a->upper[i] != b->upper[i]) return 0;
-    return 1;
+    if (sp_check_indicators(g, &I->rhs_msg) == SP_OK) return 0;
+    I->rhs_status = SP_DOMAIN;
+    return -1;
 }
 
 /* Jacobian for ARKStep's Newton iteration: the carried one at the first request of a
@@ -367,21 +361,27 @@ static int one_step(SP_Integrator *I, int method, double t1, realtype *tr, realt
  * faster, and the asymptotic 1/(p+1) proposed 1 ms steps that failed the error test in the
  * default scenario's calm phases (measured: 9.2 model evaluations per step against 7.9 with
  * 1/(p+2), and 8.6 with the clipped proposal). Only the first step is chosen here; every step is
- * accepted or rejected, and every later one chosen, by ARKODE. 0 if unavailable. */
+ * accepted or rejected, and every later one chosen, by ARKODE. last_step_error gives dsm right
+ * after the step (ARKODE keeps only the last step's estimate), first_step_proposal the step size
+ * once the run is over; 0 if unavailable. */
 #define SP_H_SAFETY 0.96
 #define SP_H_BIAS 1.5
 #define SP_H_GROWTH 20.0
-static double first_step_proposal(SP_Integrator *I, int method, double h_last) {
+static double last_step_error(SP_Integrator *I, int method) {
     int ok = method == SP_CS_EXPLICIT
                  ? ERKStepGetEstLocalErrors(I->erk, I->ele) == ARK_SUCCESS &&
                        ERKStepGetErrWeights(I->erk, I->ewt) == ARK_SUCCESS
                  : ARKStepGetEstLocalErrors(I->ark, I->ele) == ARK_SUCCESS &&
                        ARKStepGetErrWeights(I->ark, I->ewt) == ARK_SUCCESS;
-    if (!ok) return 0.0;
+    return ok ? N_VWrmsNorm(I->ele, I->ewt) : -1.0;
+}
+
+static double first_step_proposal(double h, double dsm) {
+    if (!(h > 0 && dsm >= 0)) return 0.0;
     const int p = 2; /* embedded order of both tables (SP_ERK_TABLE, SP_DIRK_TABLE: *_4_2_3) */
-    double dsm = N_VWrmsNorm(I->ele, I->ewt), eta = SP_H_GROWTH;
+    double eta = SP_H_GROWTH;
     if (dsm > 0) eta = fmin(SP_H_GROWTH, SP_H_SAFETY * pow(SP_H_BIAS * dsm, -1.0 / (p + 2)));
-    return isfinite(eta) && eta > 0 ? eta * h_last : 0.0;
+    return isfinite(eta) && eta > 0 ? eta * h : 0.0;
 }
 
 /* One integration run of a method from (t, y) towards t1, stopping at the first root, one
@@ -394,7 +394,7 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, c
     int flag = 0;
     long n = 0;
     realtype tr = t, hc = 0.0, hl = 0.0;
-    double best_h = 0.0, best_prop = 0.0; /* the largest step of the run and its proposal */
+    double best_h = 0.0, best_dsm = -1.0; /* the largest step of the run and its error estimate */
     double hmax = sp->h_max > 0 ? sp->h_max : 0.0;
     if (method == SP_CS_BDF) {
         if (!ensure_cvode(I)) return RUN_SETUP;
@@ -432,7 +432,7 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, c
         n++;
         if (method != SP_CS_BDF && fabs((double)hl) >= best_h) {
             best_h = fabs((double)hl);
-            best_prop = first_step_proposal(I, method, best_h);
+            best_dsm = last_step_error(I, method);
         }
         if (I->rhs_failed_step && fabs((double)hl) < wb->h_collapse) {
             /* the model failed beyond tr and the step size collapsed: the trajectory runs into
@@ -455,7 +455,10 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, c
         I->stats.lin_setups += nl;
         I->carry->jac_age += n;
     }
-    if (flag == CV_TSTOP_RETURN && method != SP_CS_BDF && best_prop > hc) hc = best_prop;
+    if (flag == CV_TSTOP_RETURN && method != SP_CS_BDF) {
+        double hp = first_step_proposal(best_h, best_dsm);
+        if (hp > hc) hc = hp;
+    }
     I->stats.steps += n;
     *nst = n;
     *tret = (double)tr;

@@ -42,12 +42,11 @@ static int first_nonfinite(const double *v, int n) {
 
 SP_Status sp_check_params(const SP_Params *P, SP_Msg *msg) {
     /* Every field must be finite. */
-    const double *v = (const double *)P;
-    for (size_t k = 0; k < sizeof(SP_Params) / sizeof(double); k++)
-        if (!isfinite(v[k])) {
-            set_msg(msg, "a parameter is not finite (field %u of the parameter set)", (unsigned)k);
-            return SP_BAD_PARAM;
-        }
+    int bad = first_nonfinite((const double *)P, (int)(sizeof(SP_Params) / sizeof(double)));
+    if (bad >= 0) {
+        set_msg(msg, "a parameter is not finite (field %u of the parameter set)", (unsigned)bad);
+        return SP_BAD_PARAM;
+    }
 #define REQUIRE(cond, name, why)                                                                 \
     do {                                                                                         \
         if (!(cond)) {                                                                           \
@@ -650,13 +649,11 @@ void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M
     z[SP_EV_DOMAIN] = sp_domain_indicator(P, x);
 }
 
-static SP_Status check_indicators(const SP_Eval *ev, SP_Msg *msg) {
-    for (int k = 0; k < SP_NEVENTS; k++)
-        if (!isfinite(ev->z[k])) {
-            set_msg(msg, "event indicator %d is not finite", k + 1);
-            return SP_DOMAIN;
-        }
-    return SP_OK;
+SP_Status sp_check_indicators(const double z[SP_NEVENTS], SP_Msg *msg) {
+    int bad = first_nonfinite(z, SP_NEVENTS);
+    if (bad < 0) return SP_OK;
+    set_msg(msg, "event indicator %d is not finite", bad + 1);
+    return SP_DOMAIN;
 }
 
 /* full = 0: without the event indicators and the joint angles (sp_eval_rhs) */
@@ -825,7 +822,7 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
         set_msg(msg, "an output is not finite (field %d of the outputs)", bad);
         return SP_DOMAIN;
     }
-    return full ? check_indicators(ev, msg) : SP_OK;
+    return full ? sp_check_indicators(ev->z, msg) : SP_OK;
 }
 
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
@@ -840,7 +837,7 @@ SP_Status sp_eval_complete(const SP_Params *P, const SP_IntParams *IP, const SP_
     sp_ik(G, ev->out.pose, &K); /* the pose's kinematics, as forward kinematics returned them */
     sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
     sp_indicators(P, IP, M, x, ev->z);
-    return check_indicators(ev, msg);
+    return sp_check_indicators(ev->z, msg);
 }
 
 SP_Status sp_eval_rhs(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,

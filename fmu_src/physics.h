@@ -197,6 +197,8 @@ int sp_envelope_warning(const SP_Params *P, const SP_IntParams *IP, const double
  * sp_eval writes into ev->z (root finding calls this, not sp_eval). */
 void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M,
                    const double x[SP_NSTATES], double z[SP_NEVENTS]);
+/* SP_OK if every indicator is finite, else SP_DOMAIN with a message naming the first one. */
+SP_Status sp_check_indicators(const double z[SP_NEVENTS], SP_Msg *msg);
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,
                   const SP_Modes *M, const SP_Inputs *in, const double x[SP_NSTATES],
                   SP_FKCache *cache, SP_Eval *ev, SP_Msg *msg);
