@@ -6,7 +6,7 @@ harness invariant violation, and print a summary line:
     FUZZ SUMMARY executions=N seconds=S exec_per_s=R cov=C ft=F corpus=K result=clean|FAILED
 
 Short fixed-seed campaign (what CI runs, tests/test_fuzz.py):
-    .venv/bin/python tests/fuzz/run_fuzz.py --runs 3000 --seed 1
+    .venv/bin/python tests/fuzz/run_fuzz.py --runs 400 --seed 1
 Long campaign (docs/validation.md; --jobs 2 runs two fuzzer processes on one shared corpus):
     .venv/bin/python tests/fuzz/run_fuzz.py --runs 1000000 --seed 13 --max-len 512 --jobs 2 --work build/fuzz/long
 A crashing input is written to the work directory (crash-*, timeout-*, leak-*); reproduce it with
@@ -46,7 +46,7 @@ def build(build_dir=BUILD):
 
 
 def _job_result(log):
-    """(executions, seconds, cov, ft, corpus, sanitizer reports, done) from one libFuzzer log."""
+    """(executions, seconds, cov, ft, corpus, sanitizer reports, done, text) of one libFuzzer log."""
     text = log.read_text(errors="replace")
     m_done = re.search(r"Done (\d+) runs in (\d+) second", text)
     stats = re.findall(r"#(\d+)\s+\w+\s+cov: (\d+) ft: (\d+) corp: (\d+)", text)
