@@ -1125,7 +1125,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
                     "logged then; fmi2Terminated is true): call fmi2Terminate, or set an earlier FMU state", S->st.time);
     SP_Msg msg;
     SP_StepInfo info;
-    SP_MethodParams mp = {S->st.cs_method, {0, 0.0}};
+    SP_MethodParams mp = {S->st.cs_method, {0, 0, 0.0}};
     sp_work_budget(&S->st.P, &S->st.solver, t + h - S->st.time, &mp.budget);
     const SP_Eval *ev0 = (S->st.ev_valid && S->st.ev_status == SP_OK) ? &S->st.ev : NULL;
     const State before = S->st;

@@ -79,6 +79,7 @@ struct SP_Integrator {
     SP_Msg rhs_fail_msg; /* why, the last time */
     double h_fail;       /* the internal step size at the last failure or collapse */
     char sun_msg[256];
+    long evals_limit; /* run_method stops (RUN_BUDGET) when stats.rhs + stats.roots reaches this */
     SP_IntStats stats;
 };
 
@@ -222,6 +223,7 @@ void sp_work_budget(const SP_Params *P, const SP_SolverParams *sp, double h, SP_
     double n = SP_MIN_STEPS_PER_CALL + SP_STEPS_PER_TAU * h / tau;
     if (sp->h_max > 0) n += h / sp->h_max;
     budget->max_steps = n < SP_MAX_STEPS_PER_CALL ? (long)ceil(n) : SP_MAX_STEPS_PER_CALL;
+    budget->max_evals = SP_MAX_EVALS_PER_CALL;
     budget->h_collapse = SP_H_COLLAPSE * tau;
 }
 
@@ -418,7 +420,7 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, c
             return RUN_SETTINGS;
     }
     for (;;) {
-        if (n >= budget) {
+        if (n >= budget || I->stats.rhs + I->stats.roots >= I->evals_limit) {
             flag = RUN_BUDGET;
             break;
         }
@@ -531,6 +533,8 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
     if (method == SP_CS_AUTO) method = c->active == SP_CS_IMPLICIT ? SP_CS_IMPLICIT : SP_CS_EXPLICIT;
     const SP_WorkBudget *wb = &mp->budget;
     long rhs_before = I->stats.rhs;
+    const long evals0 = I->stats.rhs + I->stats.roots;
+    const long explicit_evals = (long)(SP_AUTO_EXPLICIT_SHARE * (double)wb->max_evals);
     int run = method; /* the method integrating now (explicit falls back to bdf or implicit, below) */
     const long explicit_budget = (long)(SP_AUTO_EXPLICIT_SHARE * (double)wb->max_steps);
     double t = t0, h_last = 0.0;
@@ -542,6 +546,7 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         long nst = 0;
         if (h0 > t1 - t) h0 = t1 - t;
         const int auto_explicit = mp->method == SP_CS_AUTO && run == SP_CS_EXPLICIT;
+        I->evals_limit = evals0 + (auto_explicit ? explicit_evals : wb->max_evals);
         int flag = run_method(I, run, sp, wb, t, t1, h0,
                               (auto_explicit ? explicit_budget : wb->max_steps) - info->n_steps, &tret, &nst, &h_last);
         info->n_steps += nst;
@@ -573,8 +578,9 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         }
         if (flag == RUN_BUDGET) {
             snprintf(msg->text, sizeof msg->text,
-                     "work budget exhausted at t = %.12g s: %ld internal steps, the budget of this communication "
-                     "step, did not reach its end (a smaller step may)", tret, wb->max_steps);
+                     "work budget exhausted at t = %.12g s: %ld internal steps and %ld model evaluations (the "
+                     "budget of this communication step: %ld and %ld) did not reach its end (a smaller step may)",
+                     tret, info->n_steps, I->stats.rhs + I->stats.roots - evals0, wb->max_steps, wb->max_evals);
             st = SP_DOMAIN;
             break;
         }

@@ -42,6 +42,7 @@ typedef enum { SP_CS_AUTO = 1, SP_CS_EXPLICIT = 2, SP_CS_IMPLICIT = 3, SP_CS_BDF
  * model's domain or blows up), so that no smaller communication step can carry it further. */
 typedef struct {
     long max_steps;
+    long max_evals; /* model evaluations (right-hand sides, Jacobian columns included, and root functions) */
     double h_collapse;
 } SP_WorkBudget;
 
@@ -122,6 +123,14 @@ void sp_integrator_stats(const SP_Integrator *I, SP_IntStats *s);
 #define SP_STEPS_PER_TAU 10.0
 #define SP_MIN_STEPS_PER_CALL 500
 #define SP_MAX_STEPS_PER_CALL 5000
+/* ... and at most SP_MAX_EVALS_PER_CALL model evaluations: an internal step's cost varies from
+ * 3 evaluations (explicit) to 40 and more (implicit with a new Jacobian), so the step count alone
+ * let a call spend 600 ms (5000 CVODE steps with 170 000 evaluations and 345 000 root-function
+ * calls, k_rod = 1e308). Measured in the release build at 1.1-3.2 us per evaluation (the most in
+ * steps with a new Jacobian every few steps, whose perturbed states cost forward-kinematics
+ * iterations), this bounds a call to about 35 ms; the most a 1 ms step of the tests and
+ * benchmarks needs is far below it (docs/model.md 12). */
+#define SP_MAX_EVALS_PER_CALL 10000
 void sp_work_budget(const SP_Params *P, const SP_SolverParams *sp, double h, SP_WorkBudget *budget);
 
 /* Integrates x from t0 to exactly t1, handling every state event inside, with the method of mp

@@ -104,6 +104,16 @@ SP_Status sp_check_params(const SP_Params *P, SP_Msg *msg) {
     REQUIRE(fabs(P->pose0[4]) < PI / 2, "pose0.beta",
             "the pitch angle must lie in (-pi/2, pi/2) (Euler-angle singularity)");
 #undef REQUIRE
+    /* The fastest time scale must be one that the integrators carry within a call's work
+     * budget (docs/model.md 12): k_rod = 1e308 passed every check above and made each 1 ms
+     * Co-Simulation step spend its whole budget (fuzz finding, tests/fuzz/regressions/). */
+    const char *which = "";
+    const double tau = sp_time_scale(P, &which);
+    if (!(tau >= SP_TAU_MIN)) {
+        set_msg(msg, "invalid parameters: the fastest time scale of the model, %s, is %.3g s, below the %g s "
+                "that the integrators carry (the defaults give 2.47e-4 s)", which, tau, SP_TAU_MIN);
+        return SP_BAD_PARAM;
+    }
     return SP_OK;
 }
 
@@ -862,23 +872,34 @@ int sp_check_modes(const SP_Modes *M, SP_Msg *msg) {
 
 /* ---- time scales ------------------------------------------------------------------------ */
 
-double sp_fastest_time_scale(const SP_Params *P) {
+double sp_time_scale(const SP_Params *P, const char **which) {
     /* Piston (mass M_p): rod spring, end-stop spring and the two air springs in parallel. The
      * air spring of a chamber is gamma1 A_pn^2 p / v (eqs. 53-54 linearised in x_pos); inside
      * the domain p < 2 p_m (p_p + p_n = 2 p_m, both > 0) and v >= V_0 inside the stroke. */
     const double k_air = P->gamma1 * P->A_pn * P->A_pn * 2 * P->p_m * (1 / P->V_0p + 1 / P->V_0n);
     const double k_piston = P->k_rod + P->k_stop + k_air;
     double tau = sqrt(P->M_p / k_piston);
+    const char *w = "the piston on its springs, sqrt(M_p / (k_rod + k_stop + k_air)) with the air springs "
+                    "k_air from gamma1, A_pn, p_m, V_0p and V_0n";
     /* damping time of the piston (viscous friction, rod and end-stop dampers) */
     const double c = P->b + P->c_rod + P->c_stop;
-    if (c > 0 && P->M_p / c < tau) tau = P->M_p / c;
+    if (c > 0 && P->M_p / c < tau) {
+        tau = P->M_p / c;
+        w = "the piston's damping time, M_p / (b + c_rod + c_stop)";
+    }
     /* platform on the six rods: translation (mass m) and rotation (smallest moment of inertia
      * over r_B^2, the lever of the rods) */
     if (P->k_rod > 0) {
         double I_min = fmin(P->I_xx, fmin(P->I_yy, P->I_zz));
         double m_eff = fmin(P->m, I_min / (P->r_B * P->r_B));
         double t_pl = sqrt(m_eff / (SP_NLEGS * P->k_rod));
-        if (t_pl < tau) tau = t_pl;
+        if (t_pl < tau) {
+            tau = t_pl;
+            w = "the platform on the rods, sqrt(min(m, min(I_xx, I_yy, I_zz) / r_B^2) / (6 k_rod))";
+        }
     }
+    if (which) *which = w;
     return tau;
 }
+
+double sp_fastest_time_scale(const SP_Params *P) { return sp_time_scale(P, NULL); }

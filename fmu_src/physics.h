@@ -217,5 +217,11 @@ SP_Status sp_eval_complete(const SP_Params *P, const SP_IntParams *IP, const SP_
  * of 1/omega of the stiffest oscillator (piston on rod, end stop and air springs; platform on
  * the rods) and of the damping times of the piston. Valid parameters (sp_check_params). */
 double sp_fastest_time_scale(const SP_Params *P);
+/* The same, and in *which (if not NULL) which of the time scales it is, with its formula. */
+double sp_time_scale(const SP_Params *P, const char **which);
+/* sp_check_params refuses a parameter set whose fastest time scale is below this [s]: 1e-7 s
+ * (k_stop = 1e14 N/m) made an end-stop impact exhaust a 1 ms step's work budget, while sets at
+ * 1e-6 s were carried (docs/model.md 12). */
+#define SP_TAU_MIN 1e-6
 
 #endif

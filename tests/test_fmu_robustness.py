@@ -382,6 +382,51 @@ def test_work_budget_runs_out_with_a_curable_discard(fmu_path):
     a.free()
 
 
+@pytest.mark.parametrize("params, needle", [
+    ({"k_rod": 1e308}, "the platform on the rods"),  # the fuzz finding: 6 k_rod overflows
+    ({"k_rod": 1e15}, "sqrt(M_p / (k_rod + k_stop + k_air))"),
+    ({"k_stop": 1e14}, "the piston on its springs, sqrt(M_p / (k_rod + k_stop + k_air))"),
+    ({"M_p": 1e-4}, "the piston's damping time, M_p / (b + c_rod + c_stop)"),
+    ({"c_stop": 1e8}, "the piston's damping time, M_p / (b + c_rod + c_stop)"),
+])
+def test_parameters_too_stiff_to_integrate_are_refused_naming_them(fmu_path, params, needle):
+    """Fuzz finding (tests/fuzz/regressions/k_rod_1e308_budget_in_seconds): k_rod = 1e308 was
+    accepted, and every 1 ms fmi2DoStep then spent its whole budget of 5000 internal steps (600 ms
+    in the release build, 2-3 s sanitized) before a curable fmi2Discard. A parameter set whose
+    fastest time scale is below SP_TAU_MIN = 1e-6 s is now refused where parameters are checked,
+    with the time scale and its parameters named; the instance stays usable."""
+    a = CSInstance(fmu_path)
+    with pytest.raises(FMICallException) as e:
+        a.initialize(params=params)
+    assert e.value.status == ERROR
+    msg = a.texts()[-1]
+    assert "fastest time scale" in msg and needle in msg and "below the 1e-06 s" in msg, msg
+    a.fmu.reset()  # the instance stays usable: the defaults initialise
+    a.initialize()
+    a.step(1e-3)
+    a.free()
+
+
+def test_stiff_impact_step_is_bounded_in_model_evaluations(fmu_path):
+    """k_stop = 1e11 N/m (tau = 3.2e-6 s, accepted): valves 1 and 2 at +-10 V drive leg 1 into
+    its stop at t = 0.22 s. A 1 ms step across the impact needs 20 000 and more model evaluations
+    (CVODE with a new Jacobian every few steps; 50-65 ms per call here) within its 5000-step
+    budget: the work budget in evaluations (SP_MAX_EVALS_PER_CALL = 10 000) stops it, with a
+    curable fmi2Discard that names the evaluations, and 0.25 ms steps carry the impact."""
+    a = CSInstance(fmu_path)
+    a.initialize(params={"k_stop": 1e11}, inputs={"u[1]": 10.0, "u[2]": -10.0})
+    status, times, last_good = _step_until_discard(a, 1e-3, 300)
+    assert status == DISCARD and max(times) < CALL_BOUND_S, times[-3:]
+    msg = a.texts()[-1]
+    assert "work budget exhausted" in msg and "model evaluations" in msg, msg
+    assert 0.2 < last_good < 0.3, last_good  # the impact, not the workspace edge at 0.45 s
+    assert not a.fmu.getBooleanStatus(TERMINATED)
+    a.time = last_good
+    for _ in range(40):  # 10 ms past the point of the discard, at a quarter of the step
+        a.step(2.5e-4)
+    a.free()
+
+
 def test_simulate_fmu_returns_at_the_edge_of_the_domain(fmu_path, tmp_path):
     """fmpy.simulate_fmu (Co-Simulation) stops at fmi2Terminated instead of retrying the failed
     step forever (run in a subprocess, so that a hang fails the test)."""
