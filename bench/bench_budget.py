@@ -10,6 +10,8 @@ their work budget (issue 13), on dist/StewartPneumatic.fmu:
   soft stop  : k_stop = 1 N/m, valve 1 at +10 V (physical valve), 10 ms steps: the step in which
                leg 1 reaches the end of its length range (the collapse rule, docs/model.md 12)
   budget     : cs.h_max = 1e-7 s, one 1 s step (asks for 1e7 internal steps; the budget stops it)
+  stiff stop : k_stop = 1e11 N/m, valves 1 and 2 at +-10 V, 1 ms steps: the step of leg 1's stop
+               impact that needs more model evaluations than the budget's 20 000 (t = 0.268 s)
 Prints the median and the largest wall time per call (perf_counter; the machine's load counts)."""
 import argparse
 import statistics
@@ -82,6 +84,12 @@ def case_force(repeat):
     return times, a.texts()[-1]
 
 
+def case_stiff_stop(repeat):
+    a = CSInstance(FMU)
+    a.initialize(params={"k_stop": 1e11}, inputs={"u[1]": 10.0, "u[2]": -10.0})
+    return repeat_failing_step(a, 1e-3, repeat)
+
+
 def case_budget(repeat):
     a = CSInstance(FMU)
     _init(a)
@@ -98,7 +106,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=20)
     n = ap.parse_args().repeat
-    for name, fn, reps in [("held valve", case_held_valve, n), ("1e7 N", case_force, n), ("soft stop", case_soft_stop, n), ("budget", case_budget, max(3, n // 5))]:
+    for name, fn, reps in [("held valve", case_held_valve, n), ("1e7 N", case_force, n), ("soft stop", case_soft_stop, n),
+                             ("stiff stop", case_stiff_stop, n), ("budget", case_budget, max(3, n // 5))]:
         times, msg = fn(reps)
         print(f"{name:11s}: median {1e3 * statistics.median(times):7.1f} ms, max {1e3 * max(times):7.1f} ms "
               f"({reps} calls) | {msg[:160]}")

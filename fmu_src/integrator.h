@@ -128,9 +128,9 @@ void sp_integrator_stats(const SP_Integrator *I, SP_IntStats *s);
  * let a call spend 600 ms (5000 CVODE steps with 170 000 evaluations and 345 000 root-function
  * calls, k_rod = 1e308). Measured in the release build at 1.1-3.2 us per evaluation (the most in
  * steps with a new Jacobian every few steps, whose perturbed states cost forward-kinematics
- * iterations), this bounds a call to about 35 ms; the most a 1 ms step of the tests and
+ * iterations), this bounds a call to about 65 ms; the most a 1 ms step of the tests and
  * benchmarks needs is far below it (docs/model.md 12). */
-#define SP_MAX_EVALS_PER_CALL 10000
+#define SP_MAX_EVALS_PER_CALL 20000
 void sp_work_budget(const SP_Params *P, const SP_SolverParams *sp, double h, SP_WorkBudget *budget);
 
 /* Integrates x from t0 to exactly t1, handling every state event inside, with the method of mp

@@ -409,10 +409,11 @@ def test_parameters_too_stiff_to_integrate_are_refused_naming_them(fmu_path, par
 
 def test_stiff_impact_step_is_bounded_in_model_evaluations(fmu_path):
     """k_stop = 1e11 N/m (tau = 3.2e-6 s, accepted): valves 1 and 2 at +-10 V drive leg 1 into
-    its stop at t = 0.22 s. A 1 ms step across the impact needs 20 000 and more model evaluations
-    (CVODE with a new Jacobian every few steps; 50-65 ms per call here) within its 5000-step
-    budget: the work budget in evaluations (SP_MAX_EVALS_PER_CALL = 10 000) stops it, with a
-    curable fmi2Discard that names the evaluations, and 0.25 ms steps carry the impact."""
+    its stop from t = 0.22 s, and the platform rebounds. A 1 ms step across an impact needs
+    16 000 to more than 20 000 model evaluations (CVODE with a new Jacobian every few steps; about
+    3 us each here) within its 3663-step budget: the work budget in evaluations
+    (SP_MAX_EVALS_PER_CALL = 20 000) stops the first that needs more (t = 0.268 s), with a curable
+    fmi2Discard that names the evaluations, and 0.25 ms steps carry it."""
     a = CSInstance(fmu_path)
     a.initialize(params={"k_stop": 1e11}, inputs={"u[1]": 10.0, "u[2]": -10.0})
     status, times, last_good = _step_until_discard(a, 1e-3, 300)
