@@ -17,9 +17,11 @@ from harness import CSInstance, FMICallException, Instance
 ERROR, DISCARD = 3, 2
 LAST_SUCCESSFUL_TIME, TERMINATED = 2, 3  # fmi2StatusKind
 
-# Wall time of one fmi2DoStep that runs into the edge of the domain. Design bound 50 ms; measured
-# (bench/bench_budget.py, load average 11 on the 2 cores) medians 1.4-21 ms, maxima 26-155 ms;
-# asserted 10x the design bound so that a loaded CI machine does not flake. Before: 11-20 s.
+# Wall time of one fmi2DoStep that runs into the edge of the domain or out of its budget. Design
+# bound 50 ms (the evaluation budget: about 65 ms at worst); measured (bench/bench_budget.py, idle
+# machine, eb1cc84) maxima 0.3-4.1 ms at the edge of the domain, 53 ms for the stiff stop's
+# exhausted evaluation budget; under load (load average 11) up to 155 ms; asserted 10x the design
+# bound so that a loaded CI machine does not flake. Before: 11-20 s.
 CALL_BOUND_S = 0.5
 
 
