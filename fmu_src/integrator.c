@@ -79,7 +79,6 @@ struct SP_Integrator {
     SP_Msg rhs_fail_msg; /* why, the last time */
     double h_fail;       /* the internal step size at the last failure or collapse */
     char sun_msg[256];
-    long evals_limit; /* run_method stops (RUN_BUDGET) when stats.rhs + stats.roots reaches this */
     SP_IntStats stats;
 };
 
@@ -386,13 +385,18 @@ static double first_step_proposal(double h, double dsm) {
     return isfinite(eta) && eta > 0 ? eta * h : 0.0;
 }
 
+/* Model evaluations so far (right-hand sides, Jacobian columns included, and root functions):
+ * what the work budget's max_evals counts. */
+static long evals_done(const SP_Integrator *I) { return I->stats.rhs + I->stats.roots; }
+
 /* One integration run of a method from (t, y) towards t1, stopping at the first root, one
- * internal step at a time so that the work budget (at most `budget` steps) is counted here and
- * a collapse of the step size is seen at once. Returns a RUN_* failure, another SUNDIALS
+ * internal step at a time so that the work budget (at most `budget` steps, and evals_done(I)
+ * below `evals_limit`) is counted here and a collapse of the step size is seen at once. Returns a RUN_* failure, another SUNDIALS
  * failure (< 0), 2 at a root, otherwise t1 reached; the time reached; *nst counts the internal
  * steps, *h_next the step size the method proposes next. I->h_fail: the step size at a failure. */
 static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, const SP_WorkBudget *wb,
-                      double t, double t1, double h0, long budget, double *tret, long *nst, double *h_next) {
+                      double t, double t1, double h0, long budget, long evals_limit, double *tret, long *nst,
+                      double *h_next) {
     int flag = 0;
     long n = 0;
     realtype tr = t, hc = 0.0, hl = 0.0;
@@ -420,7 +424,7 @@ static int run_method(SP_Integrator *I, int method, const SP_SolverParams *sp, c
             return RUN_SETTINGS;
     }
     for (;;) {
-        if (n >= budget || I->stats.rhs + I->stats.roots >= I->evals_limit) {
+        if (n >= budget || evals_done(I) >= evals_limit) {
             flag = RUN_BUDGET;
             break;
         }
@@ -533,7 +537,7 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
     if (method == SP_CS_AUTO) method = c->active == SP_CS_IMPLICIT ? SP_CS_IMPLICIT : SP_CS_EXPLICIT;
     const SP_WorkBudget *wb = &mp->budget;
     long rhs_before = I->stats.rhs;
-    const long evals0 = I->stats.rhs + I->stats.roots;
+    const long evals0 = evals_done(I);
     const long explicit_evals = (long)(SP_AUTO_EXPLICIT_SHARE * (double)wb->max_evals);
     int run = method; /* the method integrating now (explicit falls back to bdf or implicit, below) */
     const long explicit_budget = (long)(SP_AUTO_EXPLICIT_SHARE * (double)wb->max_steps);
@@ -546,9 +550,9 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         long nst = 0;
         if (h0 > t1 - t) h0 = t1 - t;
         const int auto_explicit = mp->method == SP_CS_AUTO && run == SP_CS_EXPLICIT;
-        I->evals_limit = evals0 + (auto_explicit ? explicit_evals : wb->max_evals);
         int flag = run_method(I, run, sp, wb, t, t1, h0,
-                              (auto_explicit ? explicit_budget : wb->max_steps) - info->n_steps, &tret, &nst, &h_last);
+                              (auto_explicit ? explicit_budget : wb->max_steps) - info->n_steps,
+                              evals0 + (auto_explicit ? explicit_evals : wb->max_evals), &tret, &nst, &h_last);
         info->n_steps += nst;
         if (flag == RUN_BUDGET && auto_explicit) {
             /* explicit's share used up (SP_AUTO_EXPLICIT_SHARE): implicit goes on from the last
@@ -580,7 +584,7 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             snprintf(msg->text, sizeof msg->text,
                      "work budget exhausted at t = %.12g s: %ld internal steps and %ld model evaluations (the "
                      "budget of this communication step: %ld and %ld) did not reach its end (a smaller step may)",
-                     tret, info->n_steps, I->stats.rhs + I->stats.roots - evals0, wb->max_steps, wb->max_evals);
+                     tret, info->n_steps, evals_done(I) - evals0, wb->max_steps, wb->max_evals);
             st = SP_DOMAIN;
             break;
         }
