@@ -242,7 +242,7 @@ def build_libm(target: str = "linux64", cache_dir: Path | None = None, force: bo
 
 
 def main() -> None:
-    cli(build_libm, __doc__, TARGETS)
+    cli(build_libm, __doc__, TARGETS, fetch_source)
 
 
 if __name__ == "__main__":

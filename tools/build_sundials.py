@@ -27,7 +27,8 @@ the one source we can get from the package registries: Debian bookworm's source 
 
 Python:  from tools.build_sundials import build_sundials; prefix = build_sundials("win64")
 CLI:     python3 tools/build_sundials.py [--target linux64|win64 ...] [--cache-dir DIR] [--force]
-         prints the install prefix of each target.
+         prints the install prefix of each target; --fetch-only downloads and checks the source
+         package alone (run.sh does it before the build, so that a missing deb-src line fails first).
 """
 from __future__ import annotations
 
@@ -163,13 +164,36 @@ def fetch_debian_source(root: Path, tool: str, package: str, version: str, tarba
     return d
 
 
+def _safe_members(t: tarfile.TarFile, dest: Path) -> list:
+    """The tarball's members if each is a plain file, directory or link that stays inside dest
+    (no absolute or '..' path, no link out of dest, no device); else RuntimeError naming it."""
+    dest = dest.resolve()
+    members = t.getmembers()
+    for m in members:
+        target = (dest / m.name).resolve()
+        bad = (m.name.startswith("/") or not target.is_relative_to(dest)
+               or not (m.isfile() or m.isdir() or m.issym() or m.islnk()))
+        if m.issym() or m.islnk():
+            link = (target.parent / m.linkname) if m.issym() else (dest / m.linkname)
+            bad = bad or m.linkname.startswith("/") or not link.resolve().is_relative_to(dest)
+        if bad:
+            raise RuntimeError(f"{t.name}: member {m.name!r} would leave {dest} or is not a plain file")
+    return members
+
+
 def extract_orig(tarball: Path, src: Path) -> None:
     """The orig tarball's one top-level directory unpacked as src (through src.tmp)."""
     tmp = src.with_name(src.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     with tarfile.open(tarball) as t:
-        t.extractall(tmp, filter="data")
-    (inner,) = list(tmp.iterdir())
+        if hasattr(tarfile, "data_filter"):  # Python >= 3.11.4 / 3.12 (PEP 706)
+            t.extractall(tmp, filter="data")
+        else:  # Debian 12's Python 3.11.2: the same refusals as the "data" filter, checked by hand
+            t.extractall(tmp, members=_safe_members(t, tmp))
+    top = list(tmp.iterdir())
+    if len(top) != 1 or not top[0].is_dir():
+        raise RuntimeError(f"{tarball}: expected one top-level folder, found {[p.name for p in top]}")
+    (inner,) = top
     inner.rename(src)
     tmp.rmdir()
 
@@ -249,16 +273,23 @@ def source_tree(cache_dir: Path | None = None) -> Path:
         return unpack_source(cache_root(cache_dir))
 
 
-def cli(build, doc: str, targets) -> None:
-    """The command line of a cached build: build(target, cache_dir, force, jobs) per --target."""
+def cli(build, doc: str, targets, fetch=None) -> None:
+    """The command line of a cached build: build(target, cache_dir, force, jobs) per --target;
+    --fetch-only: fetch(cache_root) alone (the source package downloaded and checked)."""
     ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--target", action="append", choices=sorted(targets),
                     help="target platform (repeatable; default linux64)")
     ap.add_argument("--cache-dir", type=Path, default=None)
     ap.add_argument("--force", action="store_true", help="rebuild even if the cache matches")
     ap.add_argument("--jobs", type=int, default=None)
+    ap.add_argument("--fetch-only", action="store_true",
+                    help="only download (once) and check the source package, then print its folder")
     a = ap.parse_args()
     try:
+        if a.fetch_only:
+            with _Lock(cache_root(a.cache_dir) / ".lock"):
+                print(fetch(cache_root(a.cache_dir)))
+            return
         for t in a.target or ["linux64"]:
             print(build(t, a.cache_dir, a.force, a.jobs))
     except RuntimeError as e:
@@ -266,7 +297,7 @@ def cli(build, doc: str, targets) -> None:
 
 
 def main() -> None:
-    cli(build_sundials, __doc__, TARGETS)
+    cli(build_sundials, __doc__, TARGETS, fetch_source)
 
 
 if __name__ == "__main__":

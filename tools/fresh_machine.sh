@@ -173,5 +173,5 @@ chroot "$R" dpkg-query -W -f '${Package}\n' | sort > "$RUN/packages.after"
 comm -13 "$RUN/packages.before" "$RUN/packages.after" > "$RUN/packages.installed"
 echo "packages installed beyond the base: $(wc -l < "$RUN/packages.installed")" >> "$SUMMARY"
 echo "  requested by run.sh: $(grep -h 'run.sh: installing' "$LOG" | sed 's/.*installing: //' | tr '\n' ' ')" >> "$SUMMARY"
-tail -n 3 "$SUMMARY"
+tail -n 2 "$SUMMARY"
 exit $status

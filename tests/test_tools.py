@@ -1,0 +1,62 @@
+"""The build tools' own checks (issue 18): the source tarballs unpack on Debian 12's Python 3.11.2,
+which lacks tarfile's extraction filters (PEP 706, from 3.11.4 / 3.12), with the same refusals."""
+import io
+import sys
+import tarfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+import build_sundials  # noqa: E402
+
+
+def _tarball(path: Path, members):
+    """members: (name, kind, payload) with kind 'file', 'dir', 'sym' (payload: the link target)."""
+    with tarfile.open(path, "w:xz") as t:
+        for name, kind, payload in members:
+            info = tarfile.TarInfo(name)
+            if kind == "file":
+                data = payload.encode()
+                info.size = len(data)
+                t.addfile(info, io.BytesIO(data))
+            elif kind == "dir":
+                info.type = tarfile.DIRTYPE
+                t.addfile(info)
+            else:
+                info.type, info.linkname = tarfile.SYMTYPE, payload
+                t.addfile(info)
+    return path
+
+
+GOOD = [("pkg-1.0", "dir", ""), ("pkg-1.0/src", "dir", ""), ("pkg-1.0/src/a.c", "file", "int a;\n"),
+        ("pkg-1.0/src/b.c", "sym", "a.c")]
+
+
+@pytest.fixture(params=["python's filter", "by hand (Python < 3.11.4)"])
+def extraction(request, monkeypatch):
+    if request.param.startswith("by hand"):
+        monkeypatch.delattr(tarfile, "data_filter", raising=False)
+    return request.param
+
+
+def test_orig_tarball_unpacks_with_either_extraction(tmp_path, extraction):
+    tb = _tarball(tmp_path / "good.tar.xz", GOOD)
+    src = tmp_path / "src"
+    build_sundials.extract_orig(tb, src)
+    assert (src / "src" / "a.c").read_text() == "int a;\n"
+    assert (src / "src" / "b.c").is_symlink() and (src / "src" / "b.c").read_text() == "int a;\n"
+
+
+@pytest.mark.parametrize("bad", [("pkg-1.0/../../evil.c", "file", "x"), ("/evil.c", "file", "x"),
+                                 ("pkg-1.0/link", "sym", "/etc/passwd"),
+                                 ("pkg-1.0/link", "sym", "../../outside")])
+def test_orig_tarball_leaving_its_folder_is_refused(tmp_path, extraction, bad):
+    tb = _tarball(tmp_path / "bad.tar.xz", GOOD[:1] + [bad])
+    with pytest.raises((RuntimeError, tarfile.TarError)):
+        build_sundials.extract_orig(tb, tmp_path / "src")
+    # nothing written outside the unpacking folder (Python's filter strips a leading '/' and the
+    # one-folder check then refuses the tarball; by hand it is refused at once)
+    assert not (tmp_path / "evil.c").exists() and not (tmp_path / "outside").exists()
+    assert not Path("/evil.c").exists()
