@@ -8,7 +8,7 @@ The reference model cannot easily run the closed loop, so all run the same OPEN-
 
 1. the closed loop of examples/default_scenario.py runs once (FMU as a Co-Simulation slave, 1 ms
    fmi2DoStep) and its valve voltages u_k (one per 1 ms sample, held on [t_k, t_k+1)) are kept;
-2. (a) fmpy.simulate_fmu replays them through Co-Simulation (the FMU's embedded CVODE, tolerance
+2. (a) fmpy.simulate_fmu replays them through Co-Simulation (the FMU's own integrator, cs.method, docs/model.md 13; tolerance
    rtol passed by fmi2SetupExperiment), output_interval = 1e-3;
    (b) stewartpneumatic.simulate_held replays them through Model Exchange with fmpy's CVODE
    (inputs held exactly, CVODE restarted at each sample and state event);
@@ -96,7 +96,7 @@ def main(argv=None):
 
     rows = []
     fm = replay_fmpy(fmu_path, t, inputs, a.rtol)
-    rows.append(("FMU, simulate_fmu, CS (embedded CVODE)", fm))
+    rows.append(("FMU, simulate_fmu, CS (default cs.method)", fm))
     own = replay_own_loop(fmu_path, t, inputs, a.rtol)
     rows.append(("FMU, ME, fmpy's CVODE (simulate_held)", own))
     ref_error = None

@@ -28,8 +28,9 @@ Jacobian of s. 3.  Each leg has its own discrete controller, sampled at 1 kHz, s
 their justification: class Gains.)
 
 The plant is the FMU (default: exact stick-slip friction with state events) as a Co-Simulation
-slave: one fmi2DoStep of 1 ms per controller sample, the FMU's embedded CVODE (BDF, cs.rtol =
-cs.atol = 1e-6) locating the stick-slip events inside each step (stewartpneumatic.CSPlant).
+slave: one fmi2DoStep of 1 ms per controller sample, the FMU's own integrator (its default
+cs.method, docs/model.md section 13; cs.rtol = cs.atol = 1e-6) locating the stick-slip events
+inside each step (stewartpneumatic.CSPlant).
 --interface me drives the Model Exchange interface instead, with fmpy's CVODE
 (stewartpneumatic.Plant: re-initialised at every sample, an exact zero-order hold, and at every
 state event).
@@ -154,7 +155,7 @@ def summary(res):
     lines = [
         f"default scenario: {res['duration_s']:g} s, heave 30 mm + roll 3 deg at {F_REF:g} Hz, "
         f"per-leg PID+FF at {1 / TS:g} Hz, "
-        + {"cs": "Co-Simulation (the FMU's embedded CVODE, 1 ms fmi2DoStep)",
+        + {"cs": "Co-Simulation (1 ms fmi2DoStep, the FMU's own integrator: cs.method, docs/model.md 13)",
            "me": "Model Exchange (fmpy's CVODE)"}[res["interface"]],
         f"  z    error (t >= {res['eval_from_s']:g} s): RMS {res['rms_z_mm']:.3f} mm, "
         f"peak {res['peak_z_mm']:.3f} mm",

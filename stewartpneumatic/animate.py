@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .closed_loop import N_LEGS, POSE_NAMES, geometry, rotation
+from .extras import require, require_or_exit
 from .plant import FMU_PATH
 
 CAP = 0.05                      # barrel length beyond the stroke [m] (drawing only)
@@ -193,6 +194,7 @@ def animate(source, out, *, run=None, color="force", fps=20, stills=(), par=None
     <out stem>_t<time>.png at the given times [s].  source: a CSV/Parquet path, a DataFrame, a
     structured array or a sweep StudyResult-like (DataFrame of one run).  Returns a dict:
     'path' (the file written), 'frames' (their count), 'stills' (paths), 'frame_times'."""
+    require("animate", "stewartpneumatic.animate")
     import pandas as pd
     from matplotlib import animation
 
@@ -231,6 +233,7 @@ def animate(source, out, *, run=None, color="force", fps=20, stills=(), par=None
 
 
 def main(argv=None):
+    require_or_exit("animate", "python -m stewartpneumatic.animate")
     ap = argparse.ArgumentParser(prog="python -m stewartpneumatic.animate", description=__doc__.split("\n\n")[0])
     ap.add_argument("source", nargs="?", type=Path, help="results file (CSV or Parquet) with time and pose.* columns")
     ap.add_argument("--run", type=int, help="run_id in a study's trajectories file")

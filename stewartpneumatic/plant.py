@@ -216,7 +216,8 @@ def simulate_held(t, inputs, outputs, start_values=None, rtol=1e-8, fmu_path=FMU
 
 
 class CSPlant(_Instance):
-    """One Co-Simulation instance (the FMU's embedded CVODE); the same interface as Plant:
+    """One Co-Simulation instance (the FMU's own integrator, cs.method: docs/model.md section 13);
+    the same interface as Plant:
     set() holds inputs from now on, advance(t_next) is one fmi2DoStep to t_next."""
 
     def __init__(self, fmu_path=FMU_PATH, start_values=None, inputs0=None, rtol=1e-6,

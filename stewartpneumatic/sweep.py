@@ -56,6 +56,7 @@ import numpy as np
 
 from .closed_loop import (N_LEGS, POSE_NAMES, T_FADE, TS, ClosedLoopRun, run_closed_loop,
                           step_reference)
+from .extras import require, require_or_exit
 from .plant import FMU_PATH
 
 SCENARIOS = ("default", "step")
@@ -133,6 +134,7 @@ class Study:
     def variants(self):
         """The variant table (pandas DataFrame, index run_id 0..N-1, one column per parameter:
         the varied ones, then fixed, then derived)."""
+        require("sweep", "stewartpneumatic.sweep.Study.variants")
         import pandas as pd
         from scipy import stats
         from scipy.stats import qmc
@@ -416,6 +418,7 @@ def run_study(study, fmu=FMU_PATH, *, scheduler=None, client=None, n_workers=Non
     client: an existing distributed.Client; scheduler: the address of a running scheduler;
     otherwise a LocalCluster with n_workers single-threaded worker processes (default: one per
     core) is started and stopped here.  progress: a tqdm bar with an ETA."""
+    require("sweep", "stewartpneumatic.sweep.run_study")
     import pandas as pd
     study = study if isinstance(study, Study) else Study.from_dict(study)
     scenario_fn = scenario_blob = None
@@ -735,6 +738,7 @@ def _kv(text):
 
 
 def main(argv=None):
+    require_or_exit("sweep", "python -m stewartpneumatic.sweep")
     ap = argparse.ArgumentParser(prog="python -m stewartpneumatic.sweep",
                                  description="Robustness study of the default controller (or a "
                                              "user's scenario) over plant variants, on Dask.")

@@ -1,4 +1,4 @@
-"""Co-Simulation (embedded CVODE): agreement with Model Exchange, events inside a step, FMU
+"""Co-Simulation (the FMU's own integrators, cs.method: docs/model.md 13): agreement with Model Exchange, events inside a step, FMU
 state rollback and serialization, solver parameters, failure handling, threads."""
 import sys
 import threading

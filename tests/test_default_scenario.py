@@ -3,7 +3,7 @@ of the FMU with a per-leg PID (+ rate feed-forward) at 1 kHz, driven from fmpy.
 
 One 3 s run (module fixture, ~2-3 s wall) covers the 0.5 s fade-in and 1.25 periods of the
 0.5 Hz reference.  The bounds are about 2x the figures measured for this run (FMU 0.1.0, fmpy
-0.3.32, Co-Simulation with the embedded CVODE at cs.rtol 1e-6, stick-slip friction, physical valve, gains Kp 20, Ki 20, Kd 40, Tf 1 ms, Kff 11.2, Tt 0.1); the run is
+0.3.32, Co-Simulation with the FMU's default cs.method (docs/model.md 13) at cs.rtol 1e-6, stick-slip friction, physical valve, gains Kp 20, Ki 20, Kd 40, Tf 1 ms, Kff 11.2, Tt 0.1); the run is
 deterministic, so the margin is for legitimate model/solver changes, not for noise.  A loop that
 has lost its rate feedback (Kd = 0: RMS z ~3 mm, roll ~0.23 deg) or gone unstable in sway
 (x/y tens of mm) fails them.

@@ -163,7 +163,8 @@ def test_fmpy_simulate_fmu_matches_reference(fmu_path, fmi_type):
     """The plain user path, fmpy.simulate_fmu, in both interfaces, on the valve-step scenario.
     ME: fmpy's root function applies the interpolated input at CVODE's trial times (the FMU has
     event indicators), which moves each input change by ~1e-7 s: measured 9e-7 m on the pose.
-    CS: the embedded CVODE at cs.rtol = 1e-8 (atol = 1e-8 nominal), 1 ms communication steps.
+    CS: the FMU's default cs.method (docs/model.md 13) at cs.rtol = 1e-8 (atol = 1e-8 nominal),
+    1 ms communication steps.
     Bound 5e-6 m / rad: still two orders below a 1 ms input shift (1e-4..1e-3 m)."""
     t, U, params = _scenario("valve steps")
     sv = {**params, **SMOOTH}

@@ -7,7 +7,7 @@ FMUs step from the values at t_k; stewartpneumatic/system.py says why), and pass
 unchanged (float64 copies). What is left differs between them only in the rounding of the
 communication points (k*h vs. accumulated sums, <= 1e-15 s), which perturbs the plant's embedded
 CVODE run at its tolerance: each master's trajectory is the exact trajectory of the Jacobi scheme
-plus CVODE's global error E at cs.rtol = cs.atol = 1e-6, so two masters differ by at most 2 E.
+plus the plant integrator's global error E (its default cs.method, docs/model.md 13) at cs.rtol = cs.atol = 1e-6, so two masters differ by at most 2 E.
 E is measured in the test as the difference between the Python loop at 1e-6 and at 1e-9. The
 bound must also be tight enough to tell orderings apart: the zero-delay loop (the default
 scenario's own controller, computing u_k from d(t_k) and applying it at once) must lie outside it.
@@ -388,7 +388,7 @@ def three_ways(system_built):
 
 def test_three_masters_give_the_same_trajectory(three_ways):
     r = three_ways
-    E = S.max_difference(r["python"], r["fine"], LEGS)  # CVODE's global error at 1e-6
+    E = S.max_difference(r["python"], r["fine"], LEGS)  # the plant integrator's global error at 1e-6
     E_u = S.max_difference(r["python"], r["fine"], US)
     assert 0 < E < 1e-4  # sanity: the tolerance study itself is meaningful
     for a, b in (("python", "ssp"), ("python", "container"), ("ssp", "container")):
