@@ -5,9 +5,13 @@
 #                   tool and file the build and the tests need is there, build dist/StewartPneumatic.fmu
 #                   and run the default scenario: results/default_scenario.csv and .png
 #   ./run.sh test   set up, build, and run the whole test suite
+#   ./run.sh check  only the system packages: install the missing ones (as root) and check them
+#                   (SP_NO_INSTALL=1: report what is missing and exit 1, install nothing)
 set -euo pipefail
 cd "$(dirname "$0")"
 VENV=.venv
+# the interpreter the venv is made with (default: the system's python3; e.g. PYTHON=python3.13)
+PYTHON=${PYTHON:-python3}
 
 DEB_SRC_LIST=/etc/apt/sources.list.d/stewartpneumatic-deb-src.sources
 
@@ -51,7 +55,9 @@ system_needs() {
   need gcc-mingw-w64-x86-64 x86_64-w64-mingw32-gcc have x86_64-w64-mingw32-gcc
   need binutils-mingw-w64-x86-64 x86_64-w64-mingw32-objdump have x86_64-w64-mingw32-objdump
   need wine64 wine64 wine_exe
-  need python3-venv "python3 -m venv (ensurepip)" python3 -c "import ensurepip, venv"
+  if [ "$PYTHON" = python3 ]; then
+    need python3-venv "python3 -m venv (ensurepip)" python3 -c "import ensurepip, venv"
+  fi
 }
 
 add_deb_src() {
@@ -66,7 +72,8 @@ add_deb_src() {
 
 setup_system() {
   local root=0 updated=0 pass
-  [ "$(id -u)" = 0 ] && root=1
+  # SP_NO_INSTALL=1: report what is missing and stop, as for a user who is not root
+  [ "$(id -u)" = 0 ] && [ "${SP_NO_INSTALL:-0}" != 1 ] && root=1
   if [ $root = 1 ] && add_deb_src; then apt-get update -qq; updated=1; fi
   # two passes: compiler-rt's package follows the version of the clang the first pass installed
   for pass in 1 2; do
@@ -92,10 +99,10 @@ setup_system() {
 
 setup_python() {
   # requires-python in pyproject.toml: the pinned numpy and scipy need 3.11
-  python3 -c 'import sys; sys.exit(sys.version_info < (3, 11))' \
-    || { echo "run.sh: Python >= 3.11 needed, python3 is $(python3 --version 2>&1)" >&2; exit 1; }
+  "$PYTHON" -c 'import sys; sys.exit(sys.version_info < (3, 11))' \
+    || { echo "run.sh: Python >= 3.11 needed, $PYTHON is $("$PYTHON" --version 2>&1)" >&2; exit 1; }
   if [ ! -x "$VENV/bin/python" ]; then
-    python3 -m venv "$VENV"
+    "$PYTHON" -m venv "$VENV"
   fi
   if ! cmp -s requirements.txt "$VENV/.requirements.installed"; then
     "$VENV/bin/python" -m pip install -q --upgrade pip
@@ -112,11 +119,12 @@ fetch_sources() {
 
 cmd="${1:-demo}"
 setup_system
+if [ "$cmd" = check ]; then echo "run.sh: every system package is there"; exit 0; fi
 setup_python
 fetch_sources
 "$VENV/bin/python" build_fmu.py
 case "$cmd" in
   demo) "$VENV/bin/python" examples/default_scenario.py ;;
   test) shift || true; "$VENV/bin/python" -m pytest -q --durations=15 "$@" ;;
-  *) echo "usage: ./run.sh [demo|test]" >&2; exit 2 ;;
+  *) echo "usage: ./run.sh [demo|test|check]" >&2; exit 2 ;;
 esac

@@ -60,3 +60,45 @@ def test_orig_tarball_leaving_its_folder_is_refused(tmp_path, extraction, bad):
     # one-folder check then refuses the tarball; by hand it is refused at once)
     assert not (tmp_path / "evil.c").exists() and not (tmp_path / "outside").exists()
     assert not Path("/evil.c").exists()
+
+
+def _fake_clang(tmp_path, major, with_runtimes):
+    """A `clang` on PATH whose version is major and whose resource dir has (or lacks) the
+    sanitizer and libFuzzer archives."""
+    res = tmp_path / "resource"
+    (res / "lib" / "linux").mkdir(parents=True)
+    if with_runtimes:
+        for f in ("libclang_rt.fuzzer-x86_64.a", "libclang_rt.asan-x86_64.a", "libclang_rt.asan_static-x86_64.a"):
+            (res / "lib" / "linux" / f).write_bytes(b"!<arch>\n")
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    clang = bindir / "clang"
+    clang.write_text(f"#!/bin/sh\ncase \"$1\" in -print-resource-dir) echo {res} ;; -dumpversion) echo {major}.0.1 ;; "
+                     f"*) exec /usr/bin/clang \"$@\" ;; esac\n")
+    clang.chmod(0o755)
+    return bindir
+
+
+def test_run_sh_names_compiler_rt_of_the_installed_clang(tmp_path):
+    """run.sh derives compiler-rt's Debian package from the clang it finds (libclang-rt-<major>-dev)
+    and, when it cannot install (SP_NO_INSTALL=1, as for a user who is not root), stops at once
+    naming the missing archives and the package, before any build."""
+    import os
+    import subprocess
+    bindir = _fake_clang(tmp_path, 99, with_runtimes=False)
+    env = dict(os.environ, PATH=f"{bindir}:{os.environ['PATH']}", SP_NO_INSTALL="1")
+    r = subprocess.run(["bash", str(ROOT / "run.sh"), "check"], capture_output=True, text=True, env=env, timeout=60)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "libclang-rt-99-dev" in r.stderr and "libclang_rt.fuzzer-x86_64.a" in r.stderr, r.stderr
+    assert "apt-get install --no-install-recommends" in r.stderr and "libclang-rt-99-dev" in r.stderr.splitlines()[-1]
+
+
+def test_run_sh_check_passes_where_everything_is_installed(tmp_path):
+    """On a machine run.sh has set up (CI's), its check finds every package; with a clang whose
+    runtimes are there, compiler-rt is not asked for."""
+    import os
+    import subprocess
+    bindir = _fake_clang(tmp_path, 99, with_runtimes=True)
+    env = dict(os.environ, PATH=f"{bindir}:{os.environ['PATH']}", SP_NO_INSTALL="1")
+    r = subprocess.run(["bash", str(ROOT / "run.sh"), "check"], capture_output=True, text=True, env=env, timeout=60)
+    assert r.returncode == 0 and "every system package is there" in r.stdout, r.stdout + r.stderr

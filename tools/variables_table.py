@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""Print the README's variables table from modelDescription.xml (the one source of truth).
+"""Print the variables table of docs/variables.md from modelDescription.xml (the one source of truth).
 
     python3 tools/variables_table.py            print the table (Markdown)
-    python3 tools/variables_table.py --update   rewrite it in README.md between the markers
+    python3 tools/variables_table.py --update   rewrite it in docs/variables.md between the markers
 
-tests/test_docs.py checks that README.md carries exactly this table.
+tests/test_docs.py checks that docs/variables.md carries exactly this table.
 """
 import re
 import sys
@@ -13,6 +13,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- variables:begin -->", "<!-- variables:end -->"
+DOC = ROOT / "docs" / "variables.md"
 
 
 def collapse(rows):
@@ -70,10 +71,9 @@ def table(xml_path=ROOT / "modelDescription" / "modelDescription.xml"):
 def main():
     t = table()
     if "--update" in sys.argv:
-        readme = ROOT / "README.md"
-        s = readme.read_text()
+        s = DOC.read_text()
         i, j = s.index(BEGIN) + len(BEGIN), s.index(END)
-        readme.write_text(s[:i] + "\n" + t + s[j:])
+        DOC.write_text(s[:i] + "\n" + t + s[j:])
     else:
         sys.stdout.write(t)
 
