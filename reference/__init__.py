@@ -14,7 +14,8 @@ from .hybrid import (EVENT_KINDS, N_INDICATORS, SLIP_NEG, SLIP_POS, SMOOTH, STUC
                      applied_forces, event_indicators, handle_event, initial_modes)
 from .simulation import simulate
 from .hybrid import I_DOM, domain_indicator
-from .valve import orifice_flow, valve_cv_for_kv
+from .valve import orifice_flow
+from .valve_sizing import valve_cv_for_kv
 
 __all__ = [
     "load_params", "model_variables", "output_names", "state_names", "state_nominals",

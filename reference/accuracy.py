@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from . import dynamics, paper
+from . import dynamics, legs, paper
 from .kinematics import fk, ik, jacobian, jacobian_q, rotation
 from .model import derivatives, initial_state
 from .params import load_params, state_nominals
@@ -145,7 +145,6 @@ def sims():
 def hybrid():
     """Figures of the hybrid model quoted in docs/reference.md (the same scenarios as
     tests/test_reference_hybrid.py)."""
-    from . import legs
     p = load_params()
     x0 = initial_state(p)
     # (a) breakaway under a 1 V/s ramp held on a 1 ms grid vs the staircase integral

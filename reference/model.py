@@ -4,7 +4,7 @@ import warnings
 import numpy as np
 
 from . import legs, valve
-from .dynamics import gravity_vector, generalized_external_force, leg_accelerations
+from .dynamics import generalized_external_force, gravity_vector, joint_space, leg_accelerations
 from .kinematics import (ModelDomainError, _default_guess, _fk, fk, geometry, ik,
                          jacobian, jacobian_q, joint_angles)
 from .hybrid import STUCK, _check_modes
@@ -238,7 +238,6 @@ def ode_jacobian(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pos
     does not move, so Newton loses nothing).  With zero row and column, the LU of the Newton
     matrix cannot mix rounding into those components and the stuck states stay bit-identical
     over a step."""
-    from .dynamics import joint_space
     X = _legs_view(x)
     p_d, x_pos, x_pos_dot, d, d_dot = X.T
     u = np.broadcast_to(np.asarray(u, dtype=float), (N_LEGS,))

@@ -582,3 +582,29 @@ def test_simulate_valve_step_and_tolerance_convergence(P0):
     # at rest stays at rest (u = 0): drift bounded by the integration tolerance
     r0 = ref.simulate(P0, t, np.zeros((len(t), 12)))
     assert np.max(np.abs(r0["x"] - r0["x"][0]) / nom) < 1e-9
+
+
+# the reference's modules bottom-up: each may import only modules before it (issue 19: no circle,
+# no import hidden inside a function to get round one)
+REFERENCE_LAYERS = ["params", "solvers", "paper", "kinematics", "dynamics", "valve", "legs", "hybrid", "model",
+                    "valve_sizing", "simulation", "accuracy", "__init__"]
+
+
+def test_reference_modules_import_only_those_below_them():
+    import ast
+    here = Path(ref.__file__).parent
+    assert {p.stem for p in here.glob("*.py")} == set(REFERENCE_LAYERS)
+    for k, name in enumerate(REFERENCE_LAYERS):
+        tree = ast.parse((here / f"{name}.py").read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                targets = [node.module] if node.module else [a.name for a in node.names]
+            elif isinstance(node, ast.Import):
+                targets = [a.name.split(".", 1)[1] for a in node.names if a.name.startswith("reference.")]
+            else:
+                continue
+            for t in targets:
+                t = t.split(".")[0]
+                assert t in REFERENCE_LAYERS[:k], f"reference/{name}.py imports {t}, which is not below it"
+                if name != "__init__":
+                    assert node.col_offset == 0, f"reference/{name}.py imports {t} inside a function"

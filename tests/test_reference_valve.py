@@ -12,7 +12,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import reference as ref                      # noqa: E402
-from reference import legs, valve            # noqa: E402
+from reference import legs, valve, valve_sizing  # noqa: E402
 
 EPS = np.finfo(float).eps
 
@@ -204,16 +204,16 @@ def test_default_C_v_matches_k_v(P):
     paper's; the XML's default (8.0817117e-9, the formula's value to 8 digits: rounding at most
     0.5e-16 / 8.08e-9 = 6.2e-9 relative) reproduces k_v's gain to 1e-8 (measured 2.8e-10)."""
     x0 = ref.initial_state(P)
-    cv = valve.cv_for_kv_per_leg(P, x0)
+    cv = valve_sizing.cv_for_kv_per_leg(P, x0)
     assert np.ptp(cv) <= 1e-15 * cv[0]
     assert abs(cv[0] - 8.0817e-9) <= 0.5e-13                 # the documented number, 5 digits
     assert ref.valve_cv_for_kv(P) == pytest.approx(cv[0], rel=1e-15)
-    right, left, paper = valve.input_gains(P, x0)
+    right, left, paper = valve_sizing.input_gains(P, x0)
     assert np.allclose(right / paper, 0.963, atol=5e-4) and np.allclose(left / paper, 1.037, atol=5e-4)
     assert np.max(np.abs((right + left) / 2 / paper - 1)) <= 1e-8
     # with the exact formula value the mean gain is k_v's to rounding
     pe = ref.load_params(C_v=cv[0])
-    r2, l2, p2 = valve.input_gains(pe, x0)
+    r2, l2, p2 = valve_sizing.input_gains(pe, x0)
     assert np.max(np.abs((r2 + l2) / 2 / p2 - 1)) <= 1e-14
 
 
