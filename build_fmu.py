@@ -116,7 +116,7 @@ def model_sources(linux_build: Path) -> fmu_sources.SourceSet:
         sundials_commands=sundials_dir / "build" / "compile_commands.json",
         sundials_src=source_tree(), sundials_build=sundials_dir / "build",
         sundials_prefix=sundials_dir / "install", fmi_headers=fmi_headers_dir(),
-        generated=linux_build / "generated", model_src=ROOT / "fmu_src",
+        generated=linux_build / "generated", model_src=[ROOT / "fmu_src", ROOT / "fmi"],
         libm_dir=build_libm.target_dir("linux64"), libm_tree=build_libm.prepared_tree())
 
 

@@ -19,6 +19,8 @@ if(NOT EXISTS "${FMI_HEADERS_DIR}/fmi2Functions.h")
 endif()
 
 set(PLANT_SRC "${CMAKE_CURRENT_SOURCE_DIR}/../fmu_src")
+# the FMI layer's shared pieces (log categories, the serialized-state envelope; issue 19)
+set(FMI_LAYER_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../fmi")
 set(GEN_DIR "${CMAKE_CURRENT_BINARY_DIR}/generated")
 file(MAKE_DIRECTORY "${GEN_DIR}")
 add_custom_command(
@@ -33,9 +35,11 @@ if(CT_SANITIZE)
   set(CT_SAN_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 endif()
 
-add_library(StewartController SHARED fmi2_glue_ctrl.c controller.c "${PLANT_SRC}/physics.c" "${PLANT_SRC}/linalg.c")
+add_library(StewartController SHARED fmi2_glue_ctrl.c "${FMI_LAYER_DIR}/fmi_common.c" controller.c
+            "${PLANT_SRC}/physics.c" "${PLANT_SRC}/linalg.c")
 add_dependencies(StewartController ct_vars)
-target_include_directories(StewartController PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${GEN_DIR}" "${FMI_HEADERS_DIR}")
+target_include_directories(StewartController PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${GEN_DIR}" "${FMI_HEADERS_DIR}"
+                           "${FMI_LAYER_DIR}")
 target_compile_options(StewartController PRIVATE ${CT_WARNINGS} ${CT_SAN_FLAGS})
 target_link_libraries(StewartController PRIVATE m ${CT_SAN_FLAGS})
 # only the fmi2* entry points are exported
@@ -46,10 +50,11 @@ set_target_properties(StewartController PROPERTIES PREFIX "" C_VISIBILITY_PRESET
 option(CT_BUILD_TESTS "Build the controller's C test" ON)
 if(CT_BUILD_TESTS)
   add_executable(test_controller "${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/test_controller.c"
-                 fmi2_glue_ctrl.c controller.c "${PLANT_SRC}/physics.c" "${PLANT_SRC}/linalg.c")
+                 fmi2_glue_ctrl.c "${FMI_LAYER_DIR}/fmi_common.c" controller.c "${PLANT_SRC}/physics.c"
+                 "${PLANT_SRC}/linalg.c")
   add_dependencies(test_controller ct_vars)
   target_include_directories(test_controller PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${GEN_DIR}"
-                             "${FMI_HEADERS_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/../tests/c")
+                             "${FMI_HEADERS_DIR}" "${FMI_LAYER_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/../tests/c")
   target_compile_options(test_controller PRIVATE ${CT_WARNINGS} ${CT_SAN_FLAGS})
   target_link_libraries(test_controller PRIVATE m ${CT_SAN_FLAGS})
 endif()

@@ -17,6 +17,7 @@
 #include "controller.h"
 #include "ct_vars.h"
 #include "fmi2Functions.h"
+#include "fmi_common.h"
 
 typedef enum {
     MODE_INSTANTIATED = 1 << 0,
@@ -29,10 +30,8 @@ typedef enum {
 #define MODE_AFTER_INST (MODE_INIT | MODE_STEP | MODE_TERMINATED | MODE_ERROR)
 #define MODE_SETTABLE (MODE_INSTANTIATED | MODE_INIT | MODE_STEP)
 
-enum { LOG_EVENTS, LOG_WARNING, LOG_DISCARD, LOG_ERROR, LOG_FATAL, LOG_ALL, LOG_NCAT };
-static const char *const LOG_NAMES[LOG_NCAT] = {"logEvents",      "logStatusWarning",
-                                                "logStatusDiscard", "logStatusError",
-                                                "logStatusFatal", "logAll"};
+/* log categories, message escaping and the serialized-state envelope: fmi/fmi_common.h, shared
+ * with the plant's glue */
 
 /* A communication step may hold at most this many samples (a bad step size must not hang the
  * host: 1e7 samples are ~10 s of CPU). */
@@ -54,7 +53,7 @@ typedef struct {
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
     char *name;
-    int log_on[LOG_NCAT];
+    int log_on[FC_LOG_NCAT];
     State st;
 } Instance;
 
@@ -72,28 +71,14 @@ static const char *mode_name(Mode m) {
 
 static void log_msg(Instance *S, fmi2Status status, int cat, const char *fmt, ...) SP_PRINTF(4, 5);
 static void log_msg(Instance *S, fmi2Status status, int cat, const char *fmt, ...) {
-    if (!S->logger || !(S->log_on[cat] || S->log_on[LOG_ALL])) return;
+    if (!S->logger || !fc_log_enabled(S->log_on, cat)) return;
     char raw[512], buf[1024];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(raw, sizeof raw, fmt, ap);
     va_end(ap);
-    size_t j = 0; /* the logger's message is a format string: escape '%' */
-    for (size_t i = 0; raw[i] && j + 2 < sizeof buf; i++) {
-        if (raw[i] == '%') buf[j++] = '%';
-        buf[j++] = raw[i];
-    }
-    buf[j] = '\0';
-    S->logger(S->env, S->name, status, LOG_NAMES[cat], buf);
-}
-
-static int status_cat(fmi2Status st) {
-    switch (st) {
-    case fmi2Warning: return LOG_WARNING;
-    case fmi2Discard: return LOG_DISCARD;
-    case fmi2Fatal: return LOG_FATAL;
-    default: return LOG_ERROR;
-    }
+    fc_escape_percent(raw, buf, sizeof buf); /* the logger's message is a format string */
+    S->logger(S->env, S->name, status, FC_LOG_NAMES[cat], buf);
 }
 
 static fmi2Status fail(Instance *S, fmi2Status st, const char *fn, const char *fmt, ...) SP_PRINTF(4, 5);
@@ -103,7 +88,7 @@ static fmi2Status fail(Instance *S, fmi2Status st, const char *fn, const char *f
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    log_msg(S, st, status_cat(st), "%s: %s", fn, buf);
+    log_msg(S, st, fc_status_category((int)st), "%s: %s", fn, buf);
     return st;
 }
 
@@ -194,8 +179,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     S->logger = logger;
     S->env = env;
     S->st.mode = MODE_INSTANTIATED;
-    for (int k = LOG_WARNING; k <= LOG_FATAL; k++) S->log_on[k] = 1;
-    S->log_on[LOG_EVENTS] = loggingOn ? 1 : 0;
+    fc_log_init(S->log_on, loggingOn);
     set_start_values(S);
     return S;
 }
@@ -210,22 +194,11 @@ void fmi2FreeInstance(fmi2Component c) {
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
     BEGIN("fmi2SetDebugLogging", MODE_ANY)
-    if (nCategories == 0) {
-        for (int k = 0; k < LOG_NCAT; k++) S->log_on[k] = loggingOn ? 1 : 0;
-        return fmi2OK;
-    }
-    if (!categories) return fail(S, fmi2Error, "fmi2SetDebugLogging", "categories is NULL");
-    for (size_t j = 0; j < nCategories; j++) {
-        int found = 0;
-        for (int k = 0; k < LOG_NCAT; k++)
-            if (categories[j] && strcmp(categories[j], LOG_NAMES[k]) == 0) {
-                S->log_on[k] = loggingOn ? 1 : 0;
-                found = 1;
-            }
-        if (!found)
-            return fail(S, fmi2Error, "fmi2SetDebugLogging", "unknown log category \"%s\"",
-                        categories[j] ? categories[j] : "(null)");
-    }
+    if (nCategories > 0 && !categories) return fail(S, fmi2Error, "fmi2SetDebugLogging", "categories is NULL");
+    int bad = fc_log_set(S->log_on, loggingOn, nCategories, categories);
+    if (bad >= 0)
+        return fail(S, fmi2Error, "fmi2SetDebugLogging", "unknown log category \"%s\"",
+                    categories[bad] ? categories[bad] : "(null)");
     return fmi2OK;
 }
 
@@ -361,52 +334,178 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return nvr ? fail(S, fmi2Error, "fmi2SetString", "the controller has no String variables") : fmi2OK;
 }
 
-/* ---- FMU state (in memory; no serialization) ---------------------------------------------- */
+/* ---- FMU state ---------------------------------------------------------------------------
+ * fmi2GetFMUstate copies the whole State (no pointers) into a tagged snapshot; serialization
+ * writes it field by field in the project's envelope (fmi/fmi_common.h: "SCFS", version, length,
+ * interface, sizes, fields, FNV-1a checksum). A state, set or deserialized, is refused unless
+ * every field passes the checks a setter or initialisation would apply (check_state); the
+ * geometry is derived, recomputed from the parameters. */
+
+#define FMUSTATE_MAGIC 0x53434653u /* "SCFS" */
+#define FMUSTATE_VERSION 1u
+
+typedef struct {
+    unsigned magic;
+    State st;
+} Snapshot;
+
+static Snapshot *as_snapshot(fmi2FMUstate p) {
+    Snapshot *s = (Snapshot *)p;
+    return (s && s->magic == FMUSTATE_MAGIC) ? s : NULL;
+}
+
+#define N_PARAMS (sizeof(CT_Params) / sizeof(double))
+#define N_INPUTS (sizeof(CT_Inputs) / sizeof(double))
+#define N_OUTPUTS (sizeof(CT_Outputs) / sizeof(double))
+static const unsigned SIZES[4] = {(unsigned)N_PARAMS, (unsigned)N_INPUTS, (unsigned)N_OUTPUTS, SP_NLEGS};
+static const char *const SIZE_NAMES[4] = {"Real parameters", "inputs", "outputs", "legs"};
+
+static const char *interface_name(int t) {
+    return t == fmi2CoSimulation ? "Co-Simulation" : t == fmi2ModelExchange ? "Model Exchange" : "unknown";
+}
+
+static const FC_Format FORMAT = {"StewartController", FMUSTATE_MAGIC, FMUSTATE_VERSION, 4, SIZES, SIZE_NAMES,
+                                 interface_name};
+
+static int all_finite(const double *v, size_t n) {
+    for (size_t k = 0; k < n; k++)
+        if (!isfinite(v[k])) return 0;
+    return 1;
+}
+
+static int is_flag(int v) { return v == 0 || v == 1; }
+
+/* Is st a state an instance can be in? Logs the first field that fails, under fn. */
+static fmi2Status check_state(Instance *S, const State *st, const char *fn) {
+    const int m = (int)st->mode;
+    if (!(m == MODE_INSTANTIATED || m == MODE_INIT || m == MODE_STEP || m == MODE_TERMINATED))
+        return fail(S, fmi2Error, fn, "FMU state refused: mode word %d is not a mode of this FMU", m);
+    if (!isfinite(st->time) || !isfinite(st->t_start))
+        return fail(S, fmi2Error, fn, "FMU state refused: time %g or start time %g is not finite", st->time, st->t_start);
+    if (!(st->n_samples >= 0 && st->n_samples <= 9007199254740992.0 && st->n_samples == floor(st->n_samples)))
+        return fail(S, fmi2Error, fn, "FMU state refused: sample count %g is not a whole number >= 0", st->n_samples);
+    for (size_t k = 0; k < CT_NUMBER_OF_VARIABLES; k++) {
+        const CT_Var *v = &CT_VARS[k];
+        double value = *(const double *)((const char *)(v->kind == CT_VK_INPUT    ? (const void *)&st->in
+                                                        : v->kind == CT_VK_OUTPUT ? (const void *)&st->out
+                                                                                  : (const void *)&st->P) +
+                                         v->pos);
+        if (!isfinite(value))
+            return fail(S, fmi2Error, fn, "FMU state refused: value %g for %s is not finite", value, v->name);
+    }
+    SP_Msg msg; /* past initialisation the parameters passed fmi2ExitInitializationMode's checks */
+    if ((m == MODE_STEP || m == MODE_TERMINATED) && ct_check_params(&st->P, &msg) != SP_OK)
+        return fail(S, fmi2Error, fn, "FMU state refused: %s", msg.text);
+    if (!all_finite(st->ctl.i_term, SP_NLEGS) || !all_finite(st->ctl.d_term, SP_NLEGS) ||
+        !all_finite(st->ctl.y_prev, SP_NLEGS))
+        return fail(S, fmi2Error, fn, "FMU state refused: the controller memory is not finite");
+    for (int i = 0; i < SP_NLEGS; i++)
+        if (!is_flag(st->ctl.have_prev[i]) || !is_flag(st->ctl.meas_bad[i]) || !is_flag(st->ctl.ref_clipped[i]))
+            return fail(S, fmi2Error, fn, "FMU state refused: flags of leg %d are %d, %d, %d, not 0 or 1", i + 1,
+                        st->ctl.have_prev[i], st->ctl.meas_bad[i], st->ctl.ref_clipped[i]);
+    return fmi2OK;
+}
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    BEGIN("fmi2GetFMUstate", MODE_AFTER_INST | MODE_INSTANTIATED)
+    BEGIN("fmi2GetFMUstate", MODE_ANY)
     if (!FMUstate) return fail(S, fmi2Error, "fmi2GetFMUstate", "NULL argument");
-    State *copy = *FMUstate ? (State *)*FMUstate : (State *)malloc(sizeof(State));
-    if (!copy) return fail(S, fmi2Error, "fmi2GetFMUstate", "out of memory");
-    *copy = S->st;
-    *FMUstate = copy;
+    Snapshot *snap = *FMUstate ? as_snapshot(*FMUstate) : (Snapshot *)calloc(1, sizeof(Snapshot));
+    if (!snap) return fail(S, fmi2Error, "fmi2GetFMUstate", "*FMUstate is neither NULL nor a state of this FMU");
+    snap->magic = FMUSTATE_MAGIC;
+    snap->st = S->st;
+    *FMUstate = snap;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    BEGIN("fmi2SetFMUstate", MODE_AFTER_INST | MODE_INSTANTIATED)
-    if (!FMUstate) return fail(S, fmi2Error, "fmi2SetFMUstate", "NULL FMU state");
-    S->st = *(const State *)FMUstate;
+    BEGIN("fmi2SetFMUstate", MODE_ANY)
+    Snapshot *snap = as_snapshot(FMUstate);
+    if (!snap) return fail(S, fmi2Error, "fmi2SetFMUstate", "not a state of this FMU");
+    if (check_state(S, &snap->st, "fmi2SetFMUstate") != fmi2OK) return fmi2Error;
+    S->st = snap->st;
     return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     BEGIN("fmi2FreeFMUstate", MODE_ANY)
-    if (!FMUstate) return fail(S, fmi2Error, "fmi2FreeFMUstate", "NULL argument");
-    free(*FMUstate);
+    if (!FMUstate || !*FMUstate) return fmi2OK;
+    Snapshot *snap = as_snapshot(*FMUstate);
+    if (!snap) return fail(S, fmi2Error, "fmi2FreeFMUstate", "not a state of this FMU");
+    snap->magic = 0;
+    free(snap);
     *FMUstate = NULL;
     return fmi2OK;
 }
 
+/* The fields, in format order; the same function writes (dir = 0) and reads (dir = 1). */
+static void fields(FC_Bytes *b, void *p, int dir) {
+    State *st = (State *)p;
+    int mode = (int)st->mode;
+    fc_i32(b, &mode, dir);
+    st->mode = (Mode)mode;
+    fc_f64(b, &st->time, dir);
+    fc_f64(b, &st->t_start, dir);
+    fc_f64(b, &st->n_samples, dir);
+    fc_f64s(b, (double *)&st->P, N_PARAMS, dir);
+    fc_f64s(b, (double *)&st->in, N_INPUTS, dir);
+    fc_f64s(b, (double *)&st->out, N_OUTPUTS, dir);
+    for (int i = 0; i < SP_NLEGS; i++) {
+        fc_f64(b, &st->ctl.i_term[i], dir);
+        fc_f64(b, &st->ctl.d_term[i], dir);
+        fc_f64(b, &st->ctl.y_prev[i], dir);
+        fc_i32(b, &st->ctl.have_prev[i], dir);
+        fc_i32(b, &st->ctl.meas_bad[i], dir);
+        fc_i32(b, &st->ctl.ref_clipped[i], dir);
+    }
+}
+
+static size_t serialize(const State *st, unsigned char *buf, size_t cap) {
+    State copy = *st;
+    return fc_serialize(&FORMAT, (int)fmi2CoSimulation, fields, &copy, buf, cap);
+}
+
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     BEGIN("fmi2SerializedFMUstateSize", MODE_ANY)
-    (void)FMUstate;
-    (void)size;
-    return fail(S, fmi2Error, "fmi2SerializedFMUstateSize", "serialization is not supported (canSerializeFMUstate = false)");
+    Snapshot *snap = as_snapshot(FMUstate);
+    if (!snap || !size) return fail(S, fmi2Error, "fmi2SerializedFMUstateSize", "not a state of this FMU");
+    *size = serialize(&snap->st, NULL, 0);
+    return fmi2OK;
 }
+
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     BEGIN("fmi2SerializeFMUstate", MODE_ANY)
-    (void)FMUstate;
-    (void)serializedState;
-    (void)size;
-    return fail(S, fmi2Error, "fmi2SerializeFMUstate", "serialization is not supported (canSerializeFMUstate = false)");
+    Snapshot *snap = as_snapshot(FMUstate);
+    if (!snap || !serializedState) return fail(S, fmi2Error, "fmi2SerializeFMUstate", "not a state of this FMU");
+    size_t need = serialize(&snap->st, NULL, 0);
+    if (size < need)
+        return fail(S, fmi2Error, "fmi2SerializeFMUstate", "buffer of %u bytes is too small (%u needed)",
+                    (unsigned)size, (unsigned)need);
+    serialize(&snap->st, (unsigned char *)serializedState, size);
+    return fmi2OK;
 }
+
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate) {
     BEGIN("fmi2DeSerializeFMUstate", MODE_ANY)
-    (void)serializedState;
-    (void)size;
-    (void)FMUstate;
-    return fail(S, fmi2Error, "fmi2DeSerializeFMUstate", "serialization is not supported (canSerializeFMUstate = false)");
+    const char *fn = "fmi2DeSerializeFMUstate";
+    if (!serializedState || !FMUstate) return fail(S, fmi2Error, fn, "NULL argument");
+    if (*FMUstate && !as_snapshot(*FMUstate))
+        return fail(S, fmi2Error, fn, "*FMUstate is neither NULL nor a state of this FMU");
+    FC_Bytes b;
+    char why[300];
+    if (fc_open_serialized(&FORMAT, (int)fmi2CoSimulation, (const unsigned char *)serializedState, size, &b, why,
+                           sizeof why))
+        return fail(S, fmi2Error, fn, "%s", why);
+    State st = S->st;
+    fields(&b, &st, 1);
+    if (fc_close_serialized(&b, size, why, sizeof why)) return fail(S, fmi2Error, fn, "%s", why);
+    if (check_state(S, &st, fn) != fmi2OK) return fmi2Error;
+    ct_geometry(&st.P, &st.G); /* derived */
+    Snapshot *snap = *FMUstate ? as_snapshot(*FMUstate) : (Snapshot *)calloc(1, sizeof(Snapshot));
+    if (!snap) return fail(S, fmi2Error, fn, "out of memory");
+    snap->magic = FMUSTATE_MAGIC;
+    snap->st = st;
+    *FMUstate = snap;
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
@@ -428,17 +527,17 @@ static void log_changes(Instance *S, double t, const CT_Changes *ch) {
     for (int i = 0; i < SP_NLEGS; i++) {
         const unsigned bit = 1u << i;
         if (ch->meas_bad_on & bit)
-            log_msg(S, fmi2Warning, LOG_WARNING,
+            log_msg(S, fmi2Warning, FC_LOG_WARNING,
                     "t = %.6g s: d_meas[%d] = %g m is not a plausible leg length; valve %d closed (u = 0) until it is",
                     t, i + 1, S->st.in.d_meas[i], i + 1);
         if (ch->meas_bad_off & bit)
-            log_msg(S, fmi2OK, LOG_EVENTS, "t = %.6g s: d_meas[%d] plausible again; leg %d controlled", t, i + 1, i + 1);
+            log_msg(S, fmi2OK, FC_LOG_EVENTS, "t = %.6g s: d_meas[%d] plausible again; leg %d controlled", t, i + 1, i + 1);
         if (ch->clip_on & bit)
-            log_msg(S, fmi2Warning, LOG_WARNING,
+            log_msg(S, fmi2Warning, FC_LOG_WARNING,
                     "t = %.6g s: the reference pose needs leg %d outside [d_min, d_max]; reference clipped to the stroke",
                     t, i + 1);
         if (ch->clip_off & bit)
-            log_msg(S, fmi2OK, LOG_EVENTS, "t = %.6g s: leg %d reference inside the stroke again", t, i + 1);
+            log_msg(S, fmi2OK, FC_LOG_EVENTS, "t = %.6g s: leg %d reference inside the stroke again", t, i + 1);
     }
 }
 

@@ -18,10 +18,11 @@
     canBeInstantiatedOnlyOncePerProcess="false"
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
-    canSerializeFMUstate="false"
+    canSerializeFMUstate="true"
     providesDirectionalDerivative="false">
     <SourceFiles>
       <File name="fmi2_glue_ctrl.c"/>
+      <File name="fmi_common.c"/>
       <File name="controller.c"/>
       <File name="physics.c"/>
       <File name="linalg.c"/>

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "fmi_common.h"
 #include "integrator.h"
 #include "model_vars.h"
 #include "physics.h"
@@ -31,10 +32,7 @@ typedef enum {
 #define MODES_ME (MODE_INSTANTIATED | MODE_INIT | MODE_EVENT | MODE_CONT | MODE_TERMINATED)
 #define MODES_CS (MODE_INSTANTIATED | MODE_INIT | MODE_STEP | MODE_TERMINATED)
 
-enum { LOG_EVENTS, LOG_WARNING, LOG_DISCARD, LOG_ERROR, LOG_FATAL, LOG_ALL, LOG_NCAT };
-static const char *const LOG_NAMES[LOG_NCAT] = {"logEvents",      "logStatusWarning",
-                                                "logStatusDiscard", "logStatusError",
-                                                "logStatusFatal", "logAll"};
+/* log categories, message escaping and the serialized-state envelope: fmi/fmi_common.h */
 
 /* Everything that makes up the FMU state (fmi2GetFMUstate copies it whole; serialization writes
  * it field by field). No pointers in here. */
@@ -67,7 +65,7 @@ typedef struct {
     fmi2ComponentEnvironment env;
     char *name;
     fmi2Type type;
-    int log_on[LOG_NCAT];
+    int log_on[FC_LOG_NCAT];
     SP_Integrator *integ; /* Co-Simulation only */
     /* Co-Simulation: the trajectory reached the end of the model's domain (docs/model.md 11);
      * fmi2Terminated is true until the state is set back (fmi2SetFMUstate) or reset */
@@ -93,29 +91,14 @@ static void log_msg(Instance *S, fmi2Status status, int cat, const char *fmt, ..
     SP_PRINTF(4, 5);
 
 static void log_msg(Instance *S, fmi2Status status, int cat, const char *fmt, ...) {
-    if (!S->logger || !(S->log_on[cat] || S->log_on[LOG_ALL])) return;
+    if (!S->logger || !fc_log_enabled(S->log_on, cat)) return;
     char raw[1200], buf[2400];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(raw, sizeof raw, fmt, ap);
     va_end(ap);
-    /* The logger's message is a format string: escape '%'. */
-    size_t j = 0;
-    for (size_t i = 0; raw[i] && j + 2 < sizeof buf; i++) {
-        if (raw[i] == '%') buf[j++] = '%';
-        buf[j++] = raw[i];
-    }
-    buf[j] = '\0';
-    S->logger(S->env, S->name, status, LOG_NAMES[cat], buf);
-}
-
-static int status_cat(fmi2Status st) {
-    switch (st) {
-    case fmi2Warning: return LOG_WARNING;
-    case fmi2Discard: return LOG_DISCARD;
-    case fmi2Fatal: return LOG_FATAL;
-    default: return LOG_ERROR;
-    }
+    fc_escape_percent(raw, buf, sizeof buf); /* the logger's message is a format string */
+    S->logger(S->env, S->name, status, FC_LOG_NAMES[cat], buf);
 }
 
 /* Logs a failed call and returns its status: the single error path of the glue. */
@@ -128,7 +111,7 @@ static fmi2Status fail(Instance *S, fmi2Status st, const char *fn, const char *f
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    log_msg(S, st, status_cat(st), "%s: %s", fn, buf);
+    log_msg(S, st, fc_status_category((int)st), "%s: %s", fn, buf);
     return st;
 }
 
@@ -237,7 +220,7 @@ static void check_excursions(Instance *S) {
         double tA = S->st.ev.out.theta_A[i], tB = S->st.ev.out.theta_B[i];
         int joint = tA > S->st.P.theta_A_max || tB > S->st.P.theta_B_max;
         if (joint && !S->st.joint_excursion[i])
-            log_msg(S, fmi2Warning, LOG_WARNING,
+            log_msg(S, fmi2Warning, FC_LOG_WARNING,
                     "t = %g s: leg %d joint angle beyond its limit (theta_A = %.4g rad, theta_A_max = "
                     "%.4g rad; theta_B = %.4g rad, theta_B_max = %.4g rad)",
                     S->st.time, i + 1, tA, S->st.P.theta_A_max, tB, S->st.P.theta_B_max);
@@ -245,7 +228,7 @@ static void check_excursions(Instance *S) {
         double xp = S->st.x[SP_IDX(i, SP_K_X_POS)];
         int stop = xp < 0 || xp > stroke;
         if (stop && !S->st.stop_excursion[i])
-            log_msg(S, fmi2Warning, LOG_WARNING,
+            log_msg(S, fmi2Warning, FC_LOG_WARNING,
                     "t = %g s: leg %d piston at its %s end stop (x_pos = %.6g m, stroke = %.6g m)",
                     S->st.time, i + 1, xp < 0 ? "lower" : "upper", xp, stroke);
         S->st.stop_excursion[i] = stop;
@@ -302,8 +285,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     S->logger = logger;
     S->env = env;
     S->st.mode = MODE_INSTANTIATED;
-    for (int k = LOG_WARNING; k <= LOG_FATAL; k++) S->log_on[k] = 1;
-    S->log_on[LOG_EVENTS] = loggingOn ? 1 : 0;
+    fc_log_init(S->log_on, loggingOn);
     set_start_values(S);
     return S;
 }
@@ -319,22 +301,11 @@ void fmi2FreeInstance(fmi2Component c) {
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
     BEGIN("fmi2SetDebugLogging", MODE_ANY)
-    if (nCategories == 0) {
-        for (int k = 0; k < LOG_NCAT; k++) S->log_on[k] = loggingOn ? 1 : 0;
-        return fmi2OK;
-    }
-    if (!categories) return fail(S, fmi2Error, "fmi2SetDebugLogging", "categories is NULL");
-    for (size_t j = 0; j < nCategories; j++) {
-        int found = 0;
-        for (int k = 0; k < LOG_NCAT; k++)
-            if (categories[j] && strcmp(categories[j], LOG_NAMES[k]) == 0) {
-                S->log_on[k] = loggingOn ? 1 : 0;
-                found = 1;
-            }
-        if (!found)
-            return fail(S, fmi2Error, "fmi2SetDebugLogging", "unknown log category \"%s\"",
-                        categories[j] ? categories[j] : "(null)");
-    }
+    if (nCategories > 0 && !categories) return fail(S, fmi2Error, "fmi2SetDebugLogging", "categories is NULL");
+    int bad = fc_log_set(S->log_on, loggingOn, nCategories, categories);
+    if (bad >= 0)
+        return fail(S, fmi2Error, "fmi2SetDebugLogging", "unknown log category \"%s\"",
+                    categories[bad] ? categories[bad] : "(null)");
     return fmi2OK;
 }
 
@@ -374,8 +345,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     S->st.mode = S->type == fmi2CoSimulation ? MODE_STEP : MODE_EVENT;
     SP_Msg warn;
     if (sp_envelope_warning(&S->st.P, &S->st.IP, S->st.x, &warn))
-        log_msg(S, fmi2Warning, LOG_WARNING, "fmi2ExitInitializationMode: %s", warn.text);
-    log_msg(S, fmi2OK, LOG_EVENTS, "initialised at rest at pose0 (%g, %g, %g, %g, %g, %g)",
+        log_msg(S, fmi2Warning, FC_LOG_WARNING, "fmi2ExitInitializationMode: %s", warn.text);
+    log_msg(S, fmi2OK, FC_LOG_EVENTS, "initialised at rest at pose0 (%g, %g, %g, %g, %g, %g)",
             S->st.P.pose0[0], S->st.P.pose0[1], S->st.P.pose0[2], S->st.P.pose0[3], S->st.P.pose0[4],
             S->st.P.pose0[5]);
     check_excursions(S);
@@ -575,7 +546,6 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
  * carry; version 3 (issue 13): + the interface and the sizes, fields checked; version 4: both.
  * Older buffers are refused with a message naming both versions. */
 #define FMUSTATE_VERSION 4u
-#define FMUSTATE_HEADER 40u
 
 typedef struct {
     unsigned magic;
@@ -682,49 +652,6 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     return fmi2OK;
 }
 
-/* Writer and reader of the byte format; a NULL buffer only counts. */
-typedef struct {
-    unsigned char *buf;
-    size_t pos, cap;
-    int bad;
-} Bytes;
-
-static void put_u32(Bytes *b, unsigned v) {
-    if (b->buf && b->pos + 4 <= b->cap)
-        for (int k = 0; k < 4; k++) b->buf[b->pos + k] = (unsigned char)(v >> (8 * k));
-    b->pos += 4;
-}
-static void put_i32(Bytes *b, int v) { put_u32(b, (unsigned)v); }
-static void put_f64(Bytes *b, double v) {
-    unsigned long long u;
-    memcpy(&u, &v, 8);
-    put_u32(b, (unsigned)(u & 0xffffffffu));
-    put_u32(b, (unsigned)(u >> 32));
-}
-static unsigned get_u32(Bytes *b) {
-    if (b->pos + 4 > b->cap) {
-        b->bad = 1;
-        return 0;
-    }
-    unsigned v = 0;
-    for (int k = 0; k < 4; k++) v |= (unsigned)b->buf[b->pos + k] << (8 * k);
-    b->pos += 4;
-    return v;
-}
-static int get_i32(Bytes *b) { return (int)get_u32(b); }
-static double get_f64(Bytes *b) {
-    unsigned long long lo = get_u32(b), hi = get_u32(b);
-    unsigned long long u = lo | (hi << 32);
-    double v;
-    memcpy(&v, &u, 8);
-    return v;
-}
-static unsigned fnv1a(const unsigned char *p, size_t n) {
-    unsigned h = 2166136261u;
-    for (size_t k = 0; k < n; k++) h = (h ^ p[k]) * 16777619u;
-    return h;
-}
-
 #define N_PARAM_DOUBLES (sizeof(SP_Params) / sizeof(double))
 #define N_INT_PARAMS (sizeof(SP_IntParams) / sizeof(int))
 #define N_INPUTS (sizeof(SP_Inputs) / sizeof(double))
@@ -736,19 +663,17 @@ static const char *const SIZE_NAMES[6] = {"Real parameters", "Integer parameters
                                           "states", "legs", "solver parameters"};
 
 /* The fields, in format order; the same function writes (dir = 0) and reads (dir = 1). */
-static void fields(Bytes *b, State *st, int dir) {
-#define F64(v) (dir ? (void)((v) = get_f64(b)) : put_f64(b, (v)))
-#define I32(v) (dir ? (void)((v) = get_i32(b)) : put_i32(b, (v)))
+static void fields(FC_Bytes *b, State *st, int dir) {
+#define F64(v) fc_f64(b, &(v), dir)
+#define I32(v) fc_i32(b, &(v), dir)
     int mode = (int)st->mode;
     I32(mode);
     st->mode = (Mode)mode;
     F64(st->time);
-    double *pp = (double *)&st->P;
-    for (size_t k = 0; k < N_PARAM_DOUBLES; k++) F64(pp[k]);
+    fc_f64s(b, (double *)&st->P, N_PARAM_DOUBLES, dir);
     int *pip = (int *)&st->IP;
     for (size_t k = 0; k < N_INT_PARAMS; k++) I32(pip[k]);
-    double *pi = (double *)&st->in;
-    for (size_t k = 0; k < N_INPUTS; k++) F64(pi[k]);
+    fc_f64s(b, (double *)&st->in, N_INPUTS, dir);
     for (int i = 0; i < SP_NLEGS; i++) {
         I32(st->M.slip[i]);
         I32(st->M.lower[i]);
@@ -756,12 +681,11 @@ static void fields(Bytes *b, State *st, int dir) {
         I32(st->joint_excursion[i]);
         I32(st->stop_excursion[i]);
     }
-    for (int k = 0; k < SP_NSTATES; k++) F64(st->x[k]);
-    for (int k = 0; k < 6; k++) F64(st->fk.pose[k]);
+    fc_f64s(b, st->x, SP_NSTATES, dir);
+    fc_f64s(b, st->fk.pose, 6, dir);
     I32(st->fk.valid);
     I32(st->init_valid);
-    double *ps = (double *)&st->solver;
-    for (size_t k = 0; k < N_SOLVER_DOUBLES; k++) F64(ps[k]);
+    fc_f64s(b, (double *)&st->solver, N_SOLVER_DOUBLES, dir);
     /* the Co-Simulation method and what a step hands to the next */
     I32(st->cs_method);
     F64(st->carry.h_next);
@@ -779,28 +703,21 @@ static void fields(Bytes *b, State *st, int dir) {
         I32(st->carry.jac_modes.upper[i]);
     }
     if (st->carry.jac_valid == 1) /* the cached Jacobian, only if there is one */
-        for (int k = 0; k < SP_NSTATES * SP_NSTATES; k++) F64(st->carry.J[k]);
+        fc_f64s(b, st->carry.J, SP_NSTATES * SP_NSTATES, dir);
 #undef F64
 #undef I32
 }
 
+static void state_fields(FC_Bytes *b, void *st, int dir) { fields(b, (State *)st, dir); }
+
+static const char *interface_name(int t) { return type_name((fmi2Type)t); }
+
+static const FC_Format FORMAT = {"StewartPneumatic", FMUSTATE_MAGIC, FMUSTATE_VERSION, 6, SIZES, SIZE_NAMES,
+                                 interface_name};
+
 static size_t serialize(fmi2Type type, const State *st, unsigned char *buf, size_t cap) {
-    Bytes b = {buf, 0, cap, 0};
     State copy = *st;
-    put_u32(&b, FMUSTATE_MAGIC);
-    put_u32(&b, FMUSTATE_VERSION);
-    size_t len_pos = b.pos;
-    put_u32(&b, 0); /* length, patched below */
-    put_i32(&b, (int)type);
-    for (int k = 0; k < 6; k++) put_u32(&b, SIZES[k]);
-    fields(&b, &copy, 0);
-    size_t total = b.pos + 4; /* + the checksum */
-    if (buf && total <= cap) {
-        Bytes l = {buf, len_pos, cap, 0};
-        put_u32(&l, (unsigned)total);
-        put_u32(&b, fnv1a(buf, b.pos));
-    }
-    return total;
+    return fc_serialize(&FORMAT, (int)type, state_fields, &copy, buf, cap);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
@@ -830,34 +747,13 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (!serializedState || !FMUstate) return fail(S, fmi2Error, fn, "NULL argument");
     if (*FMUstate && !as_snapshot(*FMUstate))
         return fail(S, fmi2Error, fn, "*FMUstate is neither NULL nor a state of this FMU");
-    Bytes b = {(unsigned char *)serializedState, 0, size, 0};
-    if (size < 12 || get_u32(&b) != FMUSTATE_MAGIC)
-        return fail(S, fmi2Error, fn, "not a serialized state of StewartPneumatic (bad magic or too short)");
-    unsigned version = get_u32(&b), total = get_u32(&b);
-    if (version != FMUSTATE_VERSION)
-        return fail(S, fmi2Error, fn, "serialized state format version %u is not supported (this FMU reads and "
-                    "writes version %u only)", version, FMUSTATE_VERSION);
-    if (size < FMUSTATE_HEADER + 4 || total != size)
-        return fail(S, fmi2Error, fn, "serialized state is %u bytes long but says %u: truncated or padded",
-                    (unsigned)size, total);
-    b.pos = size - 4;
-    unsigned checksum = get_u32(&b);
-    if (fnv1a(b.buf, size - 4) != checksum)
-        return fail(S, fmi2Error, fn, "serialized state checksum mismatch: the buffer is corrupted");
-    b.pos = 12;
-    int type = get_i32(&b);
-    if (type != (int)S->type)
-        return fail(S, fmi2Error, fn, "FMU state refused: it is the state of a %s instance, this one is %s",
-                    type_name((fmi2Type)type), type_name(S->type));
-    for (int k = 0; k < 6; k++) {
-        unsigned n = get_u32(&b);
-        if (n != SIZES[k])
-            return fail(S, fmi2Error, fn, "serialized state is of another model version (%u %s, this one has %u)", n,
-                        SIZE_NAMES[k], SIZES[k]);
-    }
+    FC_Bytes b;
+    char why[300];
+    if (fc_open_serialized(&FORMAT, (int)S->type, (const unsigned char *)serializedState, size, &b, why, sizeof why))
+        return fail(S, fmi2Error, fn, "%s", why);
     State st = S->st; /* derived fields (ev, G) are recomputed below */
     fields(&b, &st, 1);
-    if (b.bad || b.pos != size - 4) return fail(S, fmi2Error, fn, "serialized state has an inconsistent length");
+    if (fc_close_serialized(&b, size, why, sizeof why)) return fail(S, fmi2Error, fn, "%s", why);
     st.fk.tight = 0;
     st.fk.memo.valid = 0; /* not serialized: rebuilt from the pose when needed */
     if (check_state(S, &st, fn) != fmi2OK) return fmi2Error;
@@ -977,13 +873,13 @@ static void log_change(void *ctx, double t, const SP_ModeChange *ch) {
     static const char *const KIND[] = {"sticks", "breaks away", "reverses without sticking",
                                        "touches its lower end stop", "leaves its lower end stop",
                                        "touches its upper end stop", "leaves its upper end stop"};
-    log_msg((Instance *)ctx, fmi2OK, LOG_EVENTS, "t = %.9g s: piston of leg %d %s (applied force %.6g N)", t,
+    log_msg((Instance *)ctx, fmi2OK, FC_LOG_EVENTS, "t = %.9g s: piston of leg %d %s (applied force %.6g N)", t,
             ch->leg + 1, KIND[ch->kind], ch->F_app);
 }
 
 /* Logs a switch of method under cs.method = auto (logEvents). */
 static void log_switch(void *ctx, double t, int to, long rhs_evals) {
-    log_msg((Instance *)ctx, fmi2OK, LOG_EVENTS,
+    log_msg((Instance *)ctx, fmi2OK, FC_LOG_EVENTS,
             to == SP_CS_IMPLICIT
                 ? "t = %.9g s: cs.method auto switches to implicit (the explicit step needed %ld model evaluations)"
                 : "t = %.9g s: cs.method auto switches back to explicit (after %ld model evaluations in the last implicit step)",
@@ -1013,7 +909,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
         /* the state event of z_dom: the end of the model's domain (docs/model.md 11) */
         SP_Msg why;
         sp_domain_reason(&S->st.P, S->st.x, &why);
-        log_msg(S, fmi2Warning, LOG_WARNING, "fmi2NewDiscreteStates: t = %.9g s: %s; the FMU requests "
+        log_msg(S, fmi2Warning, FC_LOG_WARNING, "fmi2NewDiscreteStates: t = %.9g s: %s; the FMU requests "
                 "the end of the simulation (terminateSimulation)", S->st.time, why.text);
         info->terminateSimulation = fmi2True;
     }

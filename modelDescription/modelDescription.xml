@@ -18,6 +18,7 @@
     providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="fmi2_glue.c"/>
+      <File name="fmi_common.c"/>
       <File name="physics.c"/>
       <File name="linalg.c"/>
       <File name="integrator.c"/>
@@ -35,6 +36,7 @@
     providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="fmi2_glue.c"/>
+      <File name="fmi_common.c"/>
       <File name="physics.c"/>
       <File name="linalg.c"/>
       <File name="integrator.c"/>

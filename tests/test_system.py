@@ -375,6 +375,47 @@ def test_fmu_state_rollback_is_exact(ctl):
     ctl.c.fmu.freeFMUstate(s)
 
 
+def test_fmu_state_serializes_into_a_fresh_instance(ctl, system_built, fmu_path):
+    """The controller's FMU state through fmpy's serialize/deserialize (the shared envelope of
+    fmi/fmi_common.h, issue 19): a fresh instance set to it continues bit for bit; the plant's
+    buffer is refused by name, and a corrupted one by its checksum."""
+    from stewartpneumatic.system import ControllerFMU
+    ctl.init()
+    q, qd = ds.reference_pose(1.0, S.POSE0)
+    meas = [0.69, 0.7, 0.68, 0.69, 0.7, 0.69]
+    ctl.c.set_inputs(q, qd, meas)
+    for k in range(1, 4):
+        ctl.c.advance(k * 1e-3)
+    blob = bytes(ctl.c.fmu.serializeFMUstate(ctl.c.fmu.getFMUstate()))
+    other = ControllerFMU(S.CONTROLLER_FMU)
+    try:
+        st = other.fmu.deSerializeFMUstate(blob)
+        other.fmu.setFMUstate(st)
+        other.fmu.freeFMUstate(st)
+        other.time = ctl.c.time
+        for c in (ctl.c, other):
+            c.set_inputs(q, qd, [m + 1e-4 for m in meas])
+            c.advance(c.time + 5e-3)
+        assert np.array_equal(ctl.c.u(), other.u())
+        damaged = bytearray(blob)
+        damaged[40] ^= 1
+        with pytest.raises(FMICallException):
+            other.fmu.deSerializeFMUstate(bytes(damaged))
+        assert any("checksum mismatch" in m[2] for m in other.messages), other.messages[-3:]
+        from stewartpneumatic import CSPlant
+        plant = CSPlant(fmu_path)
+        try:
+            plant_blob = bytes(plant.fmu.serializeFMUstate(plant.fmu.getFMUstate()))
+        finally:
+            plant.close()
+        with pytest.raises(FMICallException):
+            other.fmu.deSerializeFMUstate(plant_blob)
+        assert any("it is a serialized state of StewartPneumatic, not of StewartController" in m[2]
+                   for m in other.messages), other.messages[-3:]
+    finally:
+        other.close()
+
+
 # --------------------------------------------------------------------------- three ways
 @pytest.fixture(scope="module")
 def three_ways(system_built):

@@ -32,7 +32,8 @@ CTRL_SRC = ROOT / "controller_src"
 CONTROLLER_ID = "StewartController"
 SYSTEM_NAME = "StewartClosedLoop"
 STEP_SIZE = 1e-3  # communication step of the SSP master and the container's internal step [s]
-CTRL_SOURCES = [(CTRL_SRC, "fmi2_glue_ctrl.c"), (CTRL_SRC, "controller.c"), (CTRL_SRC, "controller.h"),
+CTRL_SOURCES = [(CTRL_SRC, "fmi2_glue_ctrl.c"), (ROOT / "fmi", "fmi_common.c"), (ROOT / "fmi", "fmi_common.h"),
+                (CTRL_SRC, "controller.c"), (CTRL_SRC, "controller.h"),
                 (ROOT / "fmu_src", "physics.c"), (ROOT / "fmu_src", "physics.h"),
                 (ROOT / "fmu_src", "linalg.c"), (ROOT / "fmu_src", "linalg.h")]
 SSD_NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '

@@ -10,6 +10,7 @@
 #include "check.h"
 #include "ct_vars.h"
 #include "fmi2Functions.h"
+#include "fmi_common.h"
 
 static int n_logged = 0;
 
@@ -87,12 +88,75 @@ static void test_run(void) {
     fmi2FMUstate s2 = NULL;
     CHECK(fmi2GetFMUstate(c, &s2) == fmi2OK, "second state");
     CHECK(fmi2SetFMUstate(c, s2) == fmi2OK, "set state");
+    /* serialization (fmi/fmi_common.h's envelope): the round trip into a second instance
+     * continues bit for bit; damaged and forged buffers are refused */
     size_t sz = 0;
-    CHECK(fmi2SerializedFMUstateSize(c, s2, &sz) == fmi2Error, "no serialization");
+    CHECK(fmi2SerializedFMUstateSize(c, s2, &sz) == fmi2OK && sz > 32, "serialized size %u", (unsigned)sz);
+    unsigned char *buf = (unsigned char *)malloc(sz), *dmg = (unsigned char *)malloc(sz);
+    CHECK(buf && dmg && fmi2SerializeFMUstate(c, s2, (fmi2Byte *)buf, sz) == fmi2OK, "serialize");
+    CHECK(fmi2SerializeFMUstate(c, s2, (fmi2Byte *)buf, sz - 1) == fmi2Error, "buffer too small");
+    fmi2Component c2 = fmi2Instantiate("ctl2", fmi2CoSimulation, CT_MODEL_GUID, NULL, &cb, fmi2False, fmi2False);
+    CHECK(c2 && fmi2EnterInitializationMode(c2) == fmi2OK && fmi2ExitInitializationMode(c2) == fmi2OK, "second instance");
+    fmi2FMUstate d = NULL;
+    CHECK(fmi2DeSerializeFMUstate(c2, (const fmi2Byte *)buf, sz, &d) == fmi2OK && d, "deserialize");
+    CHECK(fmi2SetFMUstate(c2, d) == fmi2OK, "set deserialized state");
+    for (int k = 0; k < 200; k++) {
+        double tk = t + k * 1e-3, meas[SP_NLEGS];
+        for (int i = 0; i < SP_NLEGS; i++) meas[i] = 0.68 + 0.002 * sin(tk * (i + 1));
+        CHECK(fmi2SetReal(c, in_vr + 12, SP_NLEGS, meas) == fmi2OK && fmi2SetReal(c2, in_vr + 12, SP_NLEGS, meas) == fmi2OK,
+              "inputs of both");
+        CHECK(fmi2DoStep(c, tk, 1e-3, 0) == fmi2OK && fmi2DoStep(c2, tk, 1e-3, 0) == fmi2OK, "step both %d", k);
+    }
+    t += 200 * 1e-3;
+    double u_a[SP_NLEGS], u_b[SP_NLEGS];
+    fmi2ValueReference u_vr[SP_NLEGS];
+    for (int i = 0; i < SP_NLEGS; i++) {
+        char nm[16];
+        snprintf(nm, sizeof nm, "u[%d]", i + 1);
+        u_vr[i] = vr_of(nm);
+    }
+    CHECK(fmi2GetReal(c, u_vr, SP_NLEGS, u_a) == fmi2OK && fmi2GetReal(c2, u_vr, SP_NLEGS, u_b) == fmi2OK, "outputs");
+    CHECK(memcmp(u_a, u_b, sizeof u_a) == 0, "the deserialized state continues bit for bit (u[1] %.17g vs %.17g)",
+          u_a[0], u_b[0]);
+    int refused = 0, tried = 0;
+    for (size_t k = 0; k < sz; k += 7) { /* every 7th single-byte corruption */
+        memcpy(dmg, buf, sz);
+        dmg[k] ^= 0x5a;
+        fmi2FMUstate x = NULL;
+        tried++;
+        refused += fmi2DeSerializeFMUstate(c2, (const fmi2Byte *)dmg, sz, &x) == fmi2Error && x == NULL;
+        if (x) fmi2FreeFMUstate(c2, &x);
+    }
+    CHECK(refused == tried, "corrupted buffers refused: %d of %d", refused, tried);
+    fmi2FMUstate x = NULL;
+    CHECK(fmi2DeSerializeFMUstate(c2, (const fmi2Byte *)buf, sz - 8, &x) == fmi2Error && !x, "truncated buffer refused");
+    /* forged fields with the checksum re-sealed: refused by the field checks, not the checksum */
+    const struct { size_t off; double f64; int i32; int is_int; const char *what; } forged[] = {
+        {32, 0, 99, 1, "mode word"}, {52, 0.5, 0, 0, "sample count"}, {36, NAN, 0, 0, "time"}};
+    for (size_t j = 0; j < sizeof forged / sizeof forged[0]; j++) {
+        memcpy(dmg, buf, sz);
+        if (forged[j].is_int) {
+            unsigned v = (unsigned)forged[j].i32;
+            for (int q = 0; q < 4; q++) dmg[forged[j].off + (size_t)q] = (unsigned char)(v >> (8 * q));
+        } else {
+            unsigned long long v;
+            memcpy(&v, &forged[j].f64, 8);
+            for (int q = 0; q < 8; q++) dmg[forged[j].off + (size_t)q] = (unsigned char)(v >> (8 * q));
+        }
+        unsigned h = fc_fnv1a(dmg, sz - 4);
+        for (int q = 0; q < 4; q++) dmg[sz - 4 + (size_t)q] = (unsigned char)(h >> (8 * q));
+        x = NULL;
+        CHECK(fmi2DeSerializeFMUstate(c2, (const fmi2Byte *)dmg, sz, &x) == fmi2Error && !x, "forged %s refused",
+              forged[j].what);
+    }
+    CHECK(fmi2FreeFMUstate(c2, &d) == fmi2OK, "free deserialized state");
+    fmi2FreeInstance(c2);
+    free(buf);
+    free(dmg);
     CHECK(fmi2FreeFMUstate(c, &s2) == fmi2OK && s2 == NULL, "free state");
     CHECK(fmi2FreeFMUstate(c, &s) == fmi2OK, "free state 2");
     fmi2Real last = -1;
-    CHECK(fmi2GetRealStatus(c, fmi2LastSuccessfulTime, &last) == fmi2OK && fabs(last - 3.0) < 1e-9, "last time %g", last);
+    CHECK(fmi2GetRealStatus(c, fmi2LastSuccessfulTime, &last) == fmi2OK && fabs(last - 3.2) < 1e-9, "last time %g", last);
     CHECK(fmi2DoStep(c, 1.0, 1e-3, 0) == fmi2Error, "wrong time");
     CHECK(fmi2DoStep(c, t, 1e7, 0) == fmi2Error, "too many samples");
     CHECK(fmi2Terminate(c) == fmi2OK, "terminate");
