@@ -41,6 +41,9 @@ def extraction(request, monkeypatch):
     return request.param
 
 
+# by hand, Python >= 3.12 warns that 3.14 will filter by default: the warning is for the path we
+# take only where the filter is missing
+@pytest.mark.filterwarnings("ignore:Python 3.14 will, by default, filter:DeprecationWarning")
 def test_orig_tarball_unpacks_with_either_extraction(tmp_path, extraction):
     tb = _tarball(tmp_path / "good.tar.xz", GOOD)
     src = tmp_path / "src"
@@ -52,6 +55,7 @@ def test_orig_tarball_unpacks_with_either_extraction(tmp_path, extraction):
 @pytest.mark.parametrize("bad", [("pkg-1.0/../../evil.c", "file", "x"), ("/evil.c", "file", "x"),
                                  ("pkg-1.0/link", "sym", "/etc/passwd"),
                                  ("pkg-1.0/link", "sym", "../../outside")])
+@pytest.mark.filterwarnings("ignore:Python 3.14 will, by default, filter:DeprecationWarning")
 def test_orig_tarball_leaving_its_folder_is_refused(tmp_path, extraction, bad):
     tb = _tarball(tmp_path / "bad.tar.xz", GOOD[:1] + [bad])
     with pytest.raises((RuntimeError, tarfile.TarError)):
