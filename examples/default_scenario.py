@@ -69,7 +69,7 @@ def write_csv(rec, path):
                header=",".join(rec.dtype.names), comments="", fmt="%.12g")
 
 
-def plot_results(rec, u_max, path):
+def plot_results(rec, u_max, path, interface="cs"):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -80,7 +80,8 @@ def plot_results(rec, u_max, path):
     ax[0].plot(t, rec["pose.z"] * 1e3, "C0", lw=1.2, label="measured")
     ax[0].set_ylabel("z [mm]")
     ax[0].legend(loc="upper right")
-    ax[0].set_title("Heave + roll tracking, per-leg PID + feed-forward at 1 kHz (FMU, fmpy CVODE)")
+    plant = {"cs": "FMU in Co-Simulation, its own integrator", "me": "FMU in Model Exchange, fmpy's CVODE"}[interface]
+    ax[0].set_title(f"Heave + roll tracking, per-leg PID + feed-forward at 1 kHz ({plant})")
     ax[1].plot(t, np.degrees(rec["ref.gamma"]), "k--", lw=1, label="reference")
     ax[1].plot(t, np.degrees(rec["pose.gamma"]), "C1", lw=1.2, label="measured")
     ax[1].set_ylabel("roll gamma [deg]")
@@ -135,7 +136,7 @@ def run(duration=5.0, out_dir=DEFAULT_OUT_DIR, plot=True, *, gains=None, fmu_pat
     res["png"] = None
     if plot:
         png = out_dir / "default_scenario.png"
-        plot_results(rec, u_max, png)
+        plot_results(rec, u_max, png, interface)
         res["png"] = str(png)
     res["animation"] = None
     if animation:
