@@ -60,10 +60,12 @@ system_needs() {
   fi
 }
 
-add_deb_src() {
-  # SUNDIALS' and musl's sources come from Debian's source packages: apt-get source needs a deb-src
-  # line for the release the machine runs
-  grep -rqs '^Types: *deb-src\|^deb-src ' /etc/apt/sources.list /etc/apt/sources.list.d/ && return 1
+# SUNDIALS' and musl's sources come from Debian's source packages: apt-get source needs a deb-src
+# line for the release the machine runs
+has_deb_src() { grep -rqs '^Types: *deb-src\|^deb-src ' /etc/apt/sources.list /etc/apt/sources.list.d/; }
+
+add_deb_src() {  # 1 if there is one already
+  has_deb_src && return 1
   local suite
   suite=$(. /etc/os-release && echo "${VERSION_CODENAME:-bookworm}")
   printf 'Types: deb-src\nURIs: http://deb.debian.org/debian\nSuites: %s\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' \
@@ -92,7 +94,7 @@ setup_system() {
   if [ ${#MISSING[@]} -gt 0 ]; then
     printf 'run.sh: still missing after apt-get install: %s\n' "${MISSING_WHAT[@]}" >&2; exit 1
   fi
-  if ! grep -rqs '^Types: *deb-src\|^deb-src ' /etc/apt/sources.list /etc/apt/sources.list.d/; then
+  if ! has_deb_src; then
     echo "run.sh: warning: no deb-src line; tools/build_sundials.py and tools/build_libm.py need one unless their cache holds the sources" >&2
   fi
 }

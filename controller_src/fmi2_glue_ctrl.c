@@ -360,12 +360,7 @@ static Snapshot *as_snapshot(fmi2FMUstate p) {
 static const unsigned SIZES[4] = {(unsigned)N_PARAMS, (unsigned)N_INPUTS, (unsigned)N_OUTPUTS, SP_NLEGS};
 static const char *const SIZE_NAMES[4] = {"Real parameters", "inputs", "outputs", "legs"};
 
-static const char *interface_name(int t) {
-    return t == fmi2CoSimulation ? "Co-Simulation" : t == fmi2ModelExchange ? "Model Exchange" : "unknown";
-}
-
-static const FC_Format FORMAT = {"StewartController", FMUSTATE_MAGIC, FMUSTATE_VERSION, 4, SIZES, SIZE_NAMES,
-                                 interface_name};
+static const FC_Format FORMAT = {"StewartController", FMUSTATE_MAGIC, FMUSTATE_VERSION, 4, SIZES, SIZE_NAMES};
 
 static int all_finite(const double *v, size_t n) {
     for (size_t k = 0; k < n; k++)

@@ -12,6 +12,10 @@ const char *const FC_LOG_NAMES[FC_LOG_NCAT] = {"logEvents",      "logStatusWarni
 const FC_KnownFormat FC_KNOWN_FORMATS[] = {{0x53504653u, "StewartPneumatic"}, {0x53434653u, "StewartController"}};
 const int FC_N_KNOWN_FORMATS = (int)(sizeof FC_KNOWN_FORMATS / sizeof FC_KNOWN_FORMATS[0]);
 
+const char *fc_interface_name(int type) {
+    return type == FC_CO_SIMULATION ? "Co-Simulation" : type == FC_MODEL_EXCHANGE ? "Model Exchange" : "unknown";
+}
+
 int fc_status_category(int status) {
     switch (status) {
     case FC_WARNING: return FC_LOG_WARNING;
@@ -145,9 +149,13 @@ static const char *known_model(unsigned magic) {
 int fc_open_serialized(const FC_Format *f, int type, const unsigned char *buf, size_t size, FC_Bytes *b, char *msg,
                        size_t cap) {
     *b = (FC_Bytes){(unsigned char *)buf, 0, size, 0};
-    unsigned magic = size >= 12 ? fc_get_u32(b) : 0;
-    if (size < 12 || magic != f->magic) {
-        const char *other = size >= 12 ? known_model(magic) : NULL;
+    if (size < 12) {
+        snprintf(msg, cap, "not a serialized state of %s (bad magic or too short)", f->model_name);
+        return -1;
+    }
+    unsigned magic = fc_get_u32(b);
+    if (magic != f->magic) {
+        const char *other = known_model(magic);
         if (other)
             snprintf(msg, cap, "it is a serialized state of %s, not of %s", other, f->model_name);
         else
@@ -174,8 +182,8 @@ int fc_open_serialized(const FC_Format *f, int type, const unsigned char *buf, s
     b->pos = 12;
     int t = fc_get_i32(b);
     if (t != type) {
-        snprintf(msg, cap, "FMU state refused: it is the state of a %s instance, this one is %s", f->interface_name(t),
-                 f->interface_name(type));
+        snprintf(msg, cap, "FMU state refused: it is the state of a %s instance, this one is %s", fc_interface_name(t),
+                 fc_interface_name(type));
         return -1;
     }
     for (int k = 0; k < f->n_sizes; k++) {

@@ -9,18 +9,17 @@
 
 #include <stddef.h>
 
-#if defined(__GNUC__) || defined(__clang__)
-#define FC_PRINTF(f, a) __attribute__((format(printf, f, a)))
-#else
-#define FC_PRINTF(f, a)
-#endif
-
 /* ---- logging ---------------------------------------------------------------------------- */
 
 enum { FC_LOG_EVENTS, FC_LOG_WARNING, FC_LOG_DISCARD, FC_LOG_ERROR, FC_LOG_FATAL, FC_LOG_ALL, FC_LOG_NCAT };
 extern const char *const FC_LOG_NAMES[FC_LOG_NCAT];
 
 enum { FC_OK = 0, FC_WARNING = 1, FC_DISCARD = 2, FC_ERROR = 3, FC_FATAL = 4 };
+
+/* The interfaces, numbered as fmi2Type numbers them (fmi2ModelExchange 0, fmi2CoSimulation 1). */
+enum { FC_MODEL_EXCHANGE = 0, FC_CO_SIMULATION = 1 };
+/* "Model Exchange", "Co-Simulation" or "unknown", for messages */
+const char *fc_interface_name(int type);
 
 /* The category a status is logged under (logStatusWarning, ..., logStatusError). */
 int fc_status_category(int status);
@@ -70,7 +69,6 @@ typedef struct {
     int n_sizes;
     const unsigned *sizes;
     const char *const *size_names; /* "Real parameters", ... */
-    const char *(*interface_name)(int type); /* "Co-Simulation", "Model Exchange" */
 } FC_Format;
 
 /* The project's FMUs and their magics: a buffer of one is refused by another by name. */

@@ -553,9 +553,6 @@ typedef struct {
     State st;
 } Snapshot;
 
-static const char *type_name(fmi2Type t) {
-    return t == fmi2CoSimulation ? "Co-Simulation" : t == fmi2ModelExchange ? "Model Exchange" : "unknown";
-}
 
 static Snapshot *as_snapshot(fmi2FMUstate p) {
     Snapshot *s = (Snapshot *)p;
@@ -575,7 +572,7 @@ static fmi2Status check_state(Instance *S, const State *st, const char *fn) {
     if (!(m == MODE_INSTANTIATED || m == MODE_INIT || m == MODE_EVENT || m == MODE_CONT || m == MODE_STEP ||
           m == MODE_TERMINATED) || !(m & modes))
         return fail(S, fmi2Error, fn, "FMU state refused: mode word %d is not a mode of a %s instance", m,
-                    type_name(S->type));
+                    fc_interface_name((int)S->type));
     if (!isfinite(st->time)) return fail(S, fmi2Error, fn, "FMU state refused: time %g is not finite", st->time);
     for (size_t k = 0; k < SP_NUMBER_OF_VARIABLES; k++) {
         const SP_Var *v = &SP_VARS[k];
@@ -634,7 +631,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     if (!snap) return fail(S, fmi2Error, fn, "not a state of this FMU");
     if (snap->type != S->type)
         return fail(S, fmi2Error, fn, "FMU state refused: it is the state of a %s instance, this one is %s",
-                    type_name(snap->type), type_name(S->type));
+                    fc_interface_name((int)snap->type), fc_interface_name((int)S->type));
     if (check_state(S, &snap->st, fn) != fmi2OK) return fmi2Error;
     S->st = snap->st;
     S->terminated = 0;
@@ -710,10 +707,7 @@ static void fields(FC_Bytes *b, State *st, int dir) {
 
 static void state_fields(FC_Bytes *b, void *st, int dir) { fields(b, (State *)st, dir); }
 
-static const char *interface_name(int t) { return type_name((fmi2Type)t); }
-
-static const FC_Format FORMAT = {"StewartPneumatic", FMUSTATE_MAGIC, FMUSTATE_VERSION, 6, SIZES, SIZE_NAMES,
-                                 interface_name};
+static const FC_Format FORMAT = {"StewartPneumatic", FMUSTATE_MAGIC, FMUSTATE_VERSION, 6, SIZES, SIZE_NAMES};
 
 static size_t serialize(fmi2Type type, const State *st, unsigned char *buf, size_t cap) {
     State copy = *st;

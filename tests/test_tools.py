@@ -1,6 +1,8 @@
 """The build tools' own checks (issue 18): the source tarballs unpack on Debian 12's Python 3.11.2,
 which lacks tarfile's extraction filters (PEP 706, from 3.11.4 / 3.12), with the same refusals."""
 import io
+import os
+import subprocess
 import sys
 import tarfile
 from pathlib import Path
@@ -87,8 +89,6 @@ def test_run_sh_names_compiler_rt_of_the_installed_clang(tmp_path):
     """run.sh derives compiler-rt's Debian package from the clang it finds (libclang-rt-<major>-dev)
     and, when it cannot install (SP_NO_INSTALL=1, as for a user who is not root), stops at once
     naming the missing archives and the package, before any build."""
-    import os
-    import subprocess
     bindir = _fake_clang(tmp_path, 99, with_runtimes=False)
     env = dict(os.environ, PATH=f"{bindir}:{os.environ['PATH']}", SP_NO_INSTALL="1")
     r = subprocess.run(["bash", str(ROOT / "run.sh"), "check"], capture_output=True, text=True, env=env, timeout=60)
@@ -100,8 +100,6 @@ def test_run_sh_names_compiler_rt_of_the_installed_clang(tmp_path):
 def test_run_sh_check_passes_where_everything_is_installed(tmp_path):
     """On a machine run.sh has set up (CI's), its check finds every package; with a clang whose
     runtimes are there, compiler-rt is not asked for."""
-    import os
-    import subprocess
     bindir = _fake_clang(tmp_path, 99, with_runtimes=True)
     env = dict(os.environ, PATH=f"{bindir}:{os.environ['PATH']}", SP_NO_INSTALL="1")
     r = subprocess.run(["bash", str(ROOT / "run.sh"), "check"], capture_output=True, text=True, env=env, timeout=60)

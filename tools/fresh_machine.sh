@@ -6,7 +6,7 @@
 #
 # A new machine hides nothing that a machine set up by hand would: every package the project needs
 # must come from run.sh. Run this before landing any change to run.sh, requirements.txt, tools/,
-# build_fmu.py or a new system dependency (docs/validation.md, "A new machine").
+# build_fmu.py or a new system dependency (docs/development.md, "A new machine").
 #
 # What it does:
 #   1. base tree (cached): debootstrap --variant=minbase --include=python3,python3-venv,git,
