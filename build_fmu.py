@@ -22,7 +22,10 @@ win64 give the same bits (issue 10).
 and copies it to stewartpneumatic/StewartPneumatic.fmu, the package data `pip install .` ships.
 The same build links the model unit behind the FMI 3.0 layer too, and zips
 dist/fmi3/StewartPneumatic.fmu (binaries/x86_64-linux, x86_64-windows; the modelDescription
-generated from the FMI 2.0 one by tools/fmi3_description.py; sources/ with buildDescription.xml).
+generated from the FMI 2.0 one by tools/fmi3_description.py; sources/ with buildDescription.xml),
+and the two-chamber plant from the same sources with the chamber unit fmu_src/chamber_two/
+(docs/model.md 8.5): dist/StewartPneumaticTwoChamber.fmu and dist/fmi3/StewartPneumaticTwoChamber.fmu
+(modelDescription generated from the default one by tools/two_chamber_description.py).
 
 Usage: python3 build_fmu.py [--platform linux64|win64 ...]  (default: linux64, and win64 when
                                                              x86_64-w64-mingw32-gcc is found)
@@ -48,6 +51,9 @@ import build_libm  # noqa: E402
 import fmu_sources  # noqa: E402
 
 MODEL_IDENTIFIER = "StewartPneumatic"
+# The second plant FMU from the same sources (docs/model.md 8.5): the chamber unit chamber_two/, its
+# modelDescription generated from the default one (tools/two_chamber_description.py)
+TWO_CHAMBER = "StewartPneumaticTwoChamber"
 DOCS = ["model.md", "errata.md", "validation.md", "reference.md"]
 MINGW_CC = "x86_64-w64-mingw32-gcc"
 
@@ -110,9 +116,11 @@ def documentation_index() -> str:
             f"<body><h1>{MODEL_IDENTIFIER}</h1>\n<ul>\n{items}\n</ul>\n<pre>{readme}</pre></body></html>\n")
 
 
-def model_sources(linux_build: Path, map_name: str = f"{MODEL_IDENTIFIER}.map") -> fmu_sources.SourceSet:
-    """sources/ as derived from a linux64 binary's link map (tools/fmu_sources.py): the FMI 2.0
-    binary's by default, the FMI 3.0 one's with map_name StewartPneumatic3.map."""
+def model_sources(linux_build: Path, map_name: str = f"{MODEL_IDENTIFIER}.map",
+                  generated: str = "generated") -> fmu_sources.SourceSet:
+    """sources/ as derived from a linux64 binary's link map (tools/fmu_sources.py): map_name is
+    the CMake target's (StewartPneumatic.map, StewartPneumatic3.map for FMI 3.0,
+    StewartPneumaticTwoChamber.map, ...), generated the folder of its generated tables."""
     sundials_dir = target_dir("linux64")
     return fmu_sources.collect(
         map_file=linux_build / map_name,
@@ -120,14 +128,14 @@ def model_sources(linux_build: Path, map_name: str = f"{MODEL_IDENTIFIER}.map") 
         sundials_commands=sundials_dir / "build" / "compile_commands.json",
         sundials_src=source_tree(), sundials_build=sundials_dir / "build",
         sundials_prefix=sundials_dir / "install", fmi_headers=fmi_headers_dir(),
-        generated=linux_build / "generated", model_src=[ROOT / "fmu_src", ROOT / "fmi"],
+        generated=linux_build / generated, model_src=[ROOT / "fmu_src", ROOT / "fmi"],
         libm_dir=build_libm.target_dir("linux64"), libm_tree=build_libm.prepared_tree())
 
 
-def model_description_with_sources(c_files) -> str:
-    """modelDescription.xml with both <SourceFiles> lists set to c_files (the file in the repository
-    lists the model's own files; the shipped one the whole set the build used)."""
-    text = (ROOT / "modelDescription" / "modelDescription.xml").read_text()
+def model_description_with_sources(c_files, md: Path = ROOT / "modelDescription" / "modelDescription.xml") -> str:
+    """The modelDescription.xml md with both <SourceFiles> lists set to c_files (the file in the
+    repository lists the model's own files; the shipped one the whole set the build used)."""
+    text = md.read_text()
     pattern = re.compile(r"^([ \t]*)<SourceFiles>.*?</SourceFiles>", re.S | re.M)
     if len(pattern.findall(text)) != 2:
         sys.exit("build_fmu.py: expected one <SourceFiles> in ModelExchange and one in CoSimulation")
@@ -154,18 +162,23 @@ def write_sources_and_documentation(z: zipfile.ZipFile, srcs: fmu_sources.Source
     z.write(build_libm.prepared_tree() / "COPYRIGHT", f"documentation/licenses/musl-{build_libm.VERSION}-COPYRIGHT.txt")
 
 
-def package(binaries: dict, linux_build: Path, out: Path) -> None:
-    srcs = model_sources(linux_build)
+def package(binaries: dict, linux_build: Path, out: Path, identifier: str = MODEL_IDENTIFIER) -> None:
+    """An FMI 2.0 plant FMU: the default one, or with identifier TWO_CHAMBER the two-chamber one
+    (its modelDescription and tables in <build>/generated/two_chamber/)."""
+    generated = "generated" if identifier == MODEL_IDENTIFIER else "generated/two_chamber"
+    srcs = model_sources(linux_build, f"{identifier}.map", generated)
+    md = ROOT / "modelDescription" / "modelDescription.xml" if identifier == MODEL_IDENTIFIER \
+        else linux_build / generated / "modelDescription.xml"
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("modelDescription.xml", model_description_with_sources(srcs.c_files))
+        z.writestr("modelDescription.xml", model_description_with_sources(srcs.c_files, md))
         for platform, path in binaries.items():
             z.write(path, f"binaries/{platform}/{path.name}")
         write_sources_and_documentation(z, srcs)
     tmp.replace(out)
     # package data of the Python package (pyproject.toml; not in git): pip install . ships it
-    shutil.copyfile(out, ROOT / "stewartpneumatic" / f"{MODEL_IDENTIFIER}.fmu")
+    shutil.copyfile(out, ROOT / "stewartpneumatic" / f"{identifier}.fmu")
     print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out} "
           f"({', '.join(binaries)}; sources/: {len(srcs.c_files)} C files, {len(srcs.files)} files)")
 
@@ -174,17 +187,19 @@ def package(binaries: dict, linux_build: Path, out: Path) -> None:
 FMI3_PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows"}
 
 
-def package_fmi3(binaries: dict, linux_build: Path, out: Path) -> None:
-    """dist/fmi3/StewartPneumatic.fmu: the model unit behind the FMI 3.0 layer (issue 19), the
-    modelDescription generated from the FMI 2.0 one (tools/fmi3_description.py, at build time)."""
-    srcs = model_sources(linux_build, f"{MODEL_IDENTIFIER}3.map")
+def package_fmi3(binaries: dict, linux_build: Path, out: Path, identifier: str = MODEL_IDENTIFIER) -> None:
+    """dist/fmi3/StewartPneumatic.fmu (or, with identifier TWO_CHAMBER, the two-chamber one): the
+    model unit behind the FMI 3.0 layer (issue 19), the modelDescription generated from the FMI 2.0
+    one (tools/fmi3_description.py, at build time)."""
+    generated = "generated" if identifier == MODEL_IDENTIFIER else "generated/two_chamber"
+    srcs = model_sources(linux_build, f"{identifier}3.map", generated)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.write(linux_build / "generated" / "fmi3" / "modelDescription.xml", "modelDescription.xml")
+        z.write(linux_build / generated / "fmi3" / "modelDescription.xml", "modelDescription.xml")
         for platform, path in binaries.items():
             z.write(path, f"binaries/{FMI3_PLATFORMS[platform]}/{path.name}")
-        z.writestr("sources/buildDescription.xml", fmu_sources.build_description(MODEL_IDENTIFIER, srcs.c_files))
+        z.writestr("sources/buildDescription.xml", fmu_sources.build_description(identifier, srcs.c_files))
         write_sources_and_documentation(z, srcs)
     tmp.replace(out)
     print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out} "
@@ -217,6 +232,11 @@ def main() -> None:
     package(binaries, linux_build, a.out.resolve())
     binaries3 = {p: b.parent / "fmi3" / b.name for p, b in binaries.items()}
     package_fmi3(binaries3, linux_build, a.out.resolve().parent / "fmi3" / f"{MODEL_IDENTIFIER}.fmu")
+    # the two-chamber plant (docs/model.md 8.5), next to the default one
+    two = {p: b.parent / b.name.replace(MODEL_IDENTIFIER, TWO_CHAMBER) for p, b in binaries.items()}
+    package(two, linux_build, a.out.resolve().parent / f"{TWO_CHAMBER}.fmu", TWO_CHAMBER)
+    two3 = {p: b.parent / "fmi3" / b.name for p, b in two.items()}
+    package_fmi3(two3, linux_build, a.out.resolve().parent / "fmi3" / f"{TWO_CHAMBER}.fmu", TWO_CHAMBER)
     if not a.no_system:  # issue 11: controller FMU, SSP and container FMU (tools/build_system.py)
         sys.path.insert(0, str(ROOT / "tools"))
         import build_system

@@ -45,9 +45,9 @@ if(CT_SANITIZE)
 endif()
 
 add_library(StewartController SHARED model_controller.c "${FMI_LAYER_DIR}/fmi2_layer.c" "${FMI_LAYER_DIR}/fmu_layer.c" "${FMI_LAYER_DIR}/fmi_common.c" controller.c
-            "${PLANT_SRC}/physics.c" "${PLANT_SRC}/linalg.c")
+            "${PLANT_SRC}/physics.c" "${PLANT_SRC}/linalg.c" "${PLANT_SRC}/chamber_mean/chamber_mean.c")
 add_dependencies(StewartController ct_vars)
-target_include_directories(StewartController PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${GEN_DIR}" "${FMI_HEADERS_DIR}"
+target_include_directories(StewartController PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${PLANT_SRC}/chamber_mean" "${GEN_DIR}" "${FMI_HEADERS_DIR}"
                            "${FMI_LAYER_DIR}")
 target_compile_options(StewartController PRIVATE ${CT_WARNINGS} ${CT_SAN_FLAGS})
 target_link_libraries(StewartController PRIVATE m ${CT_SAN_FLAGS})
@@ -56,9 +56,9 @@ set_target_properties(StewartController PROPERTIES PREFIX "" C_VISIBILITY_PRESET
 
 # The same model unit behind the FMI 3.0 layer: fmi3/StewartController.so
 add_library(StewartController3 SHARED model_controller.c "${FMI_LAYER_DIR}/fmi3_layer.c" "${FMI_LAYER_DIR}/fmu_layer.c"
-            "${FMI_LAYER_DIR}/fmi_common.c" controller.c "${PLANT_SRC}/physics.c" "${PLANT_SRC}/linalg.c")
+            "${FMI_LAYER_DIR}/fmi_common.c" controller.c "${PLANT_SRC}/physics.c" "${PLANT_SRC}/linalg.c" "${PLANT_SRC}/chamber_mean/chamber_mean.c")
 add_dependencies(StewartController3 ct_vars ct_fmi3_vars)
-target_include_directories(StewartController3 PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${GEN_DIR}"
+target_include_directories(StewartController3 PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${PLANT_SRC}/chamber_mean" "${GEN_DIR}"
                            "${GEN_DIR}/fmi3" "${FMI_HEADERS_DIR}" "${FMI_LAYER_DIR}")
 target_compile_options(StewartController3 PRIVATE ${CT_WARNINGS} ${CT_SAN_FLAGS})
 target_link_libraries(StewartController3 PRIVATE m ${CT_SAN_FLAGS})
@@ -70,10 +70,10 @@ set_target_properties(StewartController3 PROPERTIES PREFIX "" OUTPUT_NAME Stewar
 option(CT_BUILD_TESTS "Build the controller's C test" ON)
 if(CT_BUILD_TESTS)
   add_executable(test_controller "${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/test_controller.c"
-                 model_controller.c "${FMI_LAYER_DIR}/fmi2_layer.c" "${FMI_LAYER_DIR}/fmu_layer.c" "${FMI_LAYER_DIR}/fmi_common.c" controller.c "${PLANT_SRC}/physics.c"
+                 model_controller.c "${FMI_LAYER_DIR}/fmi2_layer.c" "${FMI_LAYER_DIR}/fmu_layer.c" "${FMI_LAYER_DIR}/fmi_common.c" controller.c "${PLANT_SRC}/physics.c" "${PLANT_SRC}/chamber_mean/chamber_mean.c"
                  "${PLANT_SRC}/linalg.c")
   add_dependencies(test_controller ct_vars)
-  target_include_directories(test_controller PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${GEN_DIR}"
+  target_include_directories(test_controller PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}" "${PLANT_SRC}" "${PLANT_SRC}/chamber_mean" "${GEN_DIR}"
                              "${FMI_HEADERS_DIR}" "${FMI_LAYER_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/../tests/c")
   target_compile_options(test_controller PRIVATE ${CT_WARNINGS} ${CT_SAN_FLAGS})
   target_link_libraries(test_controller PRIVATE m ${CT_SAN_FLAGS})

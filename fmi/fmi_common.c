@@ -8,8 +8,9 @@
 const char *const FC_LOG_NAMES[FC_LOG_NCAT] = {"logEvents",      "logStatusWarning", "logStatusDiscard",
                                                "logStatusError", "logStatusFatal",   "logAll"};
 
-/* every FMU of the project: the magic of its serialized states ("SPFS", "SCFS" in ASCII) */
-const FC_KnownFormat FC_KNOWN_FORMATS[] = {{0x53504653u, "StewartPneumatic"}, {0x53434653u, "StewartController"}};
+/* every FMU of the project: the magic of its serialized states ("SPFS", "S2FS", "SCFS" in ASCII) */
+const FC_KnownFormat FC_KNOWN_FORMATS[] = {{0x53504653u, "StewartPneumatic"}, {0x53324653u, "StewartPneumaticTwoChamber"},
+                                           {0x53434653u, "StewartController"}};
 const int FC_N_KNOWN_FORMATS = (int)(sizeof FC_KNOWN_FORMATS / sizeof FC_KNOWN_FORMATS[0]);
 
 const char *fc_interface_name(int type) {

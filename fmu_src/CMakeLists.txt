@@ -109,48 +109,77 @@ set(FMI_LAYER_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../fmi")
 set(GLUE_SOURCES model_plant.c "${FMI_LAYER_DIR}/fmi2_layer.c" "${FMI_LAYER_DIR}/fmu_layer.c" "${FMI_LAYER_DIR}/fmi_common.c")
 set(GLUE3_SOURCES model_plant.c "${FMI_LAYER_DIR}/fmi3_layer.c" "${FMI_LAYER_DIR}/fmu_layer.c" "${FMI_LAYER_DIR}/fmi_common.c")
 
-add_library(sp_physics STATIC physics.c linalg.c integrator.c)
-set_target_properties(sp_physics PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
-target_include_directories(sp_physics PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}" "${SUNDIALS_INCLUDE_DIR}")
-target_compile_options(sp_physics PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS} ${SP_FUZZ_PHYSICS_FLAGS})
-# SUNDIALS_STATIC_DEFINE: the headers declare plain (not dllimport) functions, the libraries are static
-target_compile_definitions(sp_physics PUBLIC SUNDIALS_STATIC_DEFINE)
-target_link_libraries(sp_physics PUBLIC ${SUNDIALS_LIBS} ${SP_MATH_LIB} ${SP_LIBM} ${SP_SAN_FLAGS})
+# The physics with one chamber unit (fmu_src/chamber.h): sp_physics with chamber_mean/ (the paper's
+# p_d, the default FMU), sp_physics_two with chamber_two/ (p_p and p_n, StewartPneumaticTwoChamber;
+# docs/model.md 8.5). The unit's directory is on the include path, so its chamber_layout.h sets the
+# state count of everything compiled against that library.
+function(sp_physics_library name unit)
+  add_library(${name} STATIC physics.c linalg.c integrator.c ${unit}/${unit}.c)
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
+  target_include_directories(${name} PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/${unit}" "${CMAKE_CURRENT_SOURCE_DIR}" "${SUNDIALS_INCLUDE_DIR}")
+  target_compile_options(${name} PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS} ${SP_FUZZ_PHYSICS_FLAGS})
+  # SUNDIALS_STATIC_DEFINE: the headers declare plain (not dllimport) functions, the libraries are static
+  target_compile_definitions(${name} PUBLIC SUNDIALS_STATIC_DEFINE)
+  target_link_libraries(${name} PUBLIC ${SUNDIALS_LIBS} ${SP_MATH_LIB} ${SP_LIBM} ${SP_SAN_FLAGS})
+endfunction()
+sp_physics_library(sp_physics chamber_mean)
+sp_physics_library(sp_physics_two chamber_two)
 
-add_library(StewartPneumatic SHARED ${GLUE_SOURCES})
-add_dependencies(StewartPneumatic model_vars)
-target_include_directories(StewartPneumatic PRIVATE "${GEN_DIR}" "${FMI_HEADERS_DIR}" "${FMI_LAYER_DIR}")
-target_compile_options(StewartPneumatic PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
-target_link_libraries(StewartPneumatic PRIVATE sp_physics)
-# Only the fmi2* entry points are exported: our own code by hidden visibility, the static
-# SUNDIALS libraries by --exclude-libs (so a host that loads its own SUNDIALS, like fmpy, cannot
-# clash with ours).
-set_target_properties(StewartPneumatic PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden)
-# The link map records every object and archive member that went into the binary: build_fmu.py
-# derives the FMU's sources/ and <SourceFiles> from it.
-target_link_options(StewartPneumatic PRIVATE -Wl,--exclude-libs,ALL
-                    "-Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/StewartPneumatic.map")
-if(WIN32)
-  # win64 (MinGW-w64): no MinGW runtime DLL at run time (libgcc static); only the fmi2* functions,
-  # declared __declspec(dllexport) by fmi2Functions.h, are exported; stripped (-s: the MinGW runtime
-  # archives carry DWARF sections).
-  target_link_options(StewartPneumatic PRIVATE -static-libgcc -static -s)
-endif()
+# A plant FMU's shared library: the model unit over one FMI layer (layer: 2 or 3), linked with
+# one physics library, its generated tables in gen (model_vars.h; fmi3/fmi3_vars.h). Only the fmi2*
+# (fmi3*) entry points are exported: our own code by hidden visibility, the static SUNDIALS
+# libraries by --exclude-libs (so a host that loads its own SUNDIALS, like fmpy, cannot clash with
+# ours). The link map records every object and archive member that went into the binary:
+# build_fmu.py derives the FMU's sources/ and <SourceFiles> from it. FMI 3.0 binaries go to fmi3/.
+function(sp_plant_fmu target output_name layer physics gen)
+  if(layer EQUAL 3)
+    add_library(${target} SHARED ${GLUE3_SOURCES})
+    target_include_directories(${target} PRIVATE "${gen}" "${gen}/fmi3" "${FMI_HEADERS_DIR}" "${FMI_LAYER_DIR}")
+    set_target_properties(${target} PROPERTIES LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/fmi3"
+                          RUNTIME_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/fmi3")
+  else()
+    add_library(${target} SHARED ${GLUE_SOURCES})
+    target_include_directories(${target} PRIVATE "${gen}" "${FMI_HEADERS_DIR}" "${FMI_LAYER_DIR}")
+  endif()
+  add_dependencies(${target} ${ARGN})
+  target_compile_options(${target} PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
+  target_link_libraries(${target} PRIVATE ${physics})
+  set_target_properties(${target} PROPERTIES PREFIX "" OUTPUT_NAME ${output_name} C_VISIBILITY_PRESET hidden)
+  target_link_options(${target} PRIVATE -Wl,--exclude-libs,ALL "-Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/${target}.map")
+  if(WIN32)
+    # win64 (MinGW-w64): no MinGW runtime DLL at run time (libgcc static); only the fmi2* functions,
+    # declared __declspec(dllexport) by fmi2Functions.h, are exported; stripped (-s: the MinGW runtime
+    # archives carry DWARF sections).
+    target_link_options(${target} PRIVATE -static-libgcc -static -s)
+  endif()
+endfunction()
 
-# The same model unit behind the FMI 3.0 layer: fmi3/StewartPneumatic.so (or .dll)
-add_library(StewartPneumatic3 SHARED ${GLUE3_SOURCES})
-add_dependencies(StewartPneumatic3 model_vars fmi3_vars)
-target_include_directories(StewartPneumatic3 PRIVATE "${GEN_DIR}" "${GEN_DIR}/fmi3" "${FMI_HEADERS_DIR}" "${FMI_LAYER_DIR}")
-target_compile_options(StewartPneumatic3 PRIVATE ${SP_WARNINGS} ${SP_SAN_FLAGS})
-target_link_libraries(StewartPneumatic3 PRIVATE sp_physics)
-set_target_properties(StewartPneumatic3 PROPERTIES PREFIX "" OUTPUT_NAME StewartPneumatic C_VISIBILITY_PRESET hidden
-                      LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/fmi3"
-                      RUNTIME_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/fmi3")
-target_link_options(StewartPneumatic3 PRIVATE -Wl,--exclude-libs,ALL
-                    "-Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/StewartPneumatic3.map")
-if(WIN32)
-  target_link_options(StewartPneumatic3 PRIVATE -static-libgcc -static -s)
-endif()
+# The default FMU (fmi2: StewartPneumatic.so, fmi3/StewartPneumatic.so) ...
+sp_plant_fmu(StewartPneumatic StewartPneumatic 2 sp_physics "${GEN_DIR}" model_vars)
+sp_plant_fmu(StewartPneumatic3 StewartPneumatic 3 sp_physics "${GEN_DIR}" model_vars fmi3_vars)
+
+# ... and the two-chamber FMU (docs/model.md 8.5): its modelDescription generated from the default
+# one (tools/two_chamber_description.py), its tables from that, the chamber unit chamber_two/.
+set(GEN_TWO_DIR "${GEN_DIR}/two_chamber")
+set(TWO_CHAMBER_TOOL "${CMAKE_CURRENT_SOURCE_DIR}/../tools/two_chamber_description.py")
+file(MAKE_DIRECTORY "${GEN_TWO_DIR}")
+add_custom_command(
+  OUTPUT "${GEN_TWO_DIR}/modelDescription.xml" "${GEN_TWO_DIR}/model_vars.h"
+  COMMAND ${Python3_EXECUTABLE} "${TWO_CHAMBER_TOOL}" "${MODEL_DESCRIPTION}" "${GEN_TWO_DIR}/modelDescription.xml"
+  COMMAND ${Python3_EXECUTABLE} "${CMAKE_CURRENT_SOURCE_DIR}/gen_vars.py" "${GEN_TWO_DIR}/modelDescription.xml" "${GEN_TWO_DIR}/model_vars.h"
+  DEPENDS "${MODEL_DESCRIPTION}" "${TWO_CHAMBER_TOOL}" "${CMAKE_CURRENT_SOURCE_DIR}/gen_vars.py"
+  COMMENT "Generating the two-chamber modelDescription.xml and model_vars.h")
+add_custom_target(model_vars_two DEPENDS "${GEN_TWO_DIR}/model_vars.h")
+add_custom_command(
+  OUTPUT "${GEN_TWO_DIR}/fmi3/fmi3_vars.h" "${GEN_TWO_DIR}/fmi3/modelDescription.xml"
+  COMMAND ${Python3_EXECUTABLE} "${FMI3_DESCRIPTION_TOOL}" "${GEN_TWO_DIR}/modelDescription.xml" "${GEN_TWO_DIR}/fmi3/modelDescription.xml"
+          --header "${GEN_TWO_DIR}/fmi3/fmi3_vars.h" --prefix FM3
+  DEPENDS "${GEN_TWO_DIR}/modelDescription.xml" "${FMI3_DESCRIPTION_TOOL}"
+  COMMENT "Generating the two-chamber FMI 3.0 modelDescription.xml and fmi3_vars.h")
+add_custom_target(fmi3_vars_two DEPENDS "${GEN_TWO_DIR}/fmi3/fmi3_vars.h")
+add_dependencies(fmi3_vars_two model_vars_two)   # one rule makes the two-chamber modelDescription
+sp_plant_fmu(StewartPneumaticTwoChamber StewartPneumaticTwoChamber 2 sp_physics_two "${GEN_TWO_DIR}" model_vars_two)
+sp_plant_fmu(StewartPneumaticTwoChamber3 StewartPneumaticTwoChamber 3 sp_physics_two "${GEN_TWO_DIR}" model_vars_two fmi3_vars_two)
 
 if(SP_BUILD_TESTS)
   enable_testing()

@@ -16,9 +16,13 @@ import re
 import sys
 import xml.etree.ElementTree as ET
 
-STATES = ["p_d", "x_pos", "x_pos_dot", "d", "d_dot"]
+# A leg's states: the chamber unit's pneumatic ones (fmu_src/chamber_*/chamber_layout.h), then the
+# mechanical ones. Which layout a modelDescription has follows from its Derivatives (main()).
+MECHANICAL = ["x_pos", "x_pos_dot", "d", "d_dot"]
+LAYOUTS = {"mean": ["p_d"] + MECHANICAL, "two": ["p_p", "p_n"] + MECHANICAL}
+STATES = LAYOUTS["mean"]
 POSE = ["x", "y", "z", "alpha", "beta", "gamma"]
-LEG_OUTPUTS = ["F", "p_p", "p_n", "theta_A", "theta_B", "F_fr", "mdot_p", "mdot_n"]
+LEG_OUTPUTS = ["F", "p_p", "p_n", "theta_A", "theta_B", "p_d", "F_fr", "mdot_p", "mdot_n"]
 SCALAR_OUTPUTS = ["mdot_supply"]
 
 
@@ -85,11 +89,30 @@ def classify(name, causality, vtype):
     fail(f"variable {name} (causality {causality}) has no place in the model")
 
 
+def layout_of(root):
+    """The state layout of a modelDescription: the names of leg 1's derivatives in order."""
+    global STATES
+    svs = root.find("ModelVariables").findall("ScalarVariable")
+    ders = root.find("ModelStructure").find("Derivatives").findall("Unknown")
+    names = []
+    for u in ders:
+        m = re.fullmatch(r"der\(leg\[1\]\.(\w+)\)", svs[int(u.get("index")) - 1].get("name"))
+        if m:
+            names.append(m.group(1))
+    for key, states in LAYOUTS.items():
+        if names == states:
+            STATES = states
+            return key
+    fail(f"leg 1's states {names} are none of the chamber units' layouts {LAYOUTS}")
+
+
 def main(xml_path, out_path):
     root = ET.parse(xml_path).getroot()
+    layout = layout_of(root)
+    npl = len(STATES)
     guid = root.get("guid")
     rows, vrs, counts = [], set(), {}
-    state_index_of_var = {}
+    state_index_of_var, derivs = {}, []
     svs = root.find("ModelVariables").findall("ScalarVariable")
     for index, sv in enumerate(svs, start=1):
         name, vr = sv.get("name"), int(sv.get("valueReference"))
@@ -109,25 +132,26 @@ def main(xml_path, out_path):
         if kind == "SP_VK_STATE":
             state_index_of_var[index] = pos
         if kind == "SP_VK_DERIV":
-            target = real.get("derivative")
-            if target is None or state_index_of_var.get(int(target)) != pos:
-                fail(f"{name}: derivative attribute does not point at its state")
+            derivs.append((name, real.get("derivative"), pos))
         rows.append((vr, kind, pos, name, start or "0.0", nominal, causality, sv.get("variability")))
+    for name, target, pos in derivs:   # (a state may come after its derivative)
+        if target is None or state_index_of_var.get(int(target)) != pos:
+            fail(f"{name}: derivative attribute does not point at its state")
 
     # The state vector is the order of ModelStructure/Derivatives; it must be SP_IDX order.
     ders = root.find("ModelStructure").find("Derivatives").findall("Unknown")
-    if len(ders) != 30:
-        fail(f"expected 30 derivatives, found {len(ders)}")
+    if len(ders) != 6 * npl:
+        fail(f"expected {6 * npl} derivatives, found {len(ders)}")
     for k, u in enumerate(ders):
         sv = svs[int(u.get("index")) - 1]
-        want = f"der(leg[{k // 5 + 1}].{STATES[k % 5]})"
+        want = f"der(leg[{k // npl + 1}].{STATES[k % npl]})"
         if sv.get("name") != want:
             fail(f"state {k} must be {want}, found {sv.get('name')}")
     nominals = {}
     for vr, kind, pos, name, start, nominal, _, _ in rows:
         if kind == "SP_VK_STATE":
             m = re.fullmatch(r"leg\[(\d)\]\.(\w+)", name)
-            nominals[5 * (int(m.group(1)) - 1) + STATES.index(m.group(2))] = nominal
+            nominals[npl * (int(m.group(1)) - 1) + STATES.index(m.group(2))] = nominal
 
     rows.sort()
     out = []
@@ -136,6 +160,7 @@ def main(xml_path, out_path):
     w("#ifndef SP_MODEL_VARS_H\n#define SP_MODEL_VARS_H\n")
     w("#include <stddef.h>\n\n#include \"integrator.h\"\n#include \"physics.h\"\n")
     w(f'#define SP_MODEL_GUID "{guid}"')
+    w(f'#define SP_MODEL_IDENTIFIER "{root.find("ModelExchange").get("modelIdentifier")}"')
     w(f"#define SP_NUMBER_OF_VARIABLES {len(rows)}\n")
     w("typedef enum {\n    SP_VK_PARAM,  /* Real parameter: pos = offset in SP_Params */\n"
       "    SP_VK_IPARAM, /* Integer parameter: pos = offset in SP_IntParams */\n"
@@ -154,12 +179,15 @@ def main(xml_path, out_path):
         w(f'    {{{vr}u, {kind}, {pos}, "{name}", {c_double(start)}, {c_double(nominal)}}},')
     w("};\n")
     w("static const double SP_STATE_NOMINALS[SP_NSTATES] = {")
-    w("    " + ", ".join(c_double(nominals[k]) for k in range(30)))
+    w("    " + ", ".join(c_double(nominals[k]) for k in range(6 * npl)))
     w("};\n")
-    checks = [("SP_Params", "SP_VK_PARAM"), ("SP_Inputs", "SP_VK_INPUT"), ("SP_Outputs", "SP_VK_OUTPUT")]
-    for struct, kind in checks:
-        w(f"/* every field of {struct} is a variable of modelDescription.xml */")
-        w(f"typedef char sp_check_{struct}[(sizeof({struct}) == {counts.get(kind, 0)} * sizeof(double)) ? 1 : -1];")
+    # the states that are also fields of SP_Outputs (p_d in the default layout, p_p and p_n in the
+    # two-chamber one): read as states, one variable each
+    shadow = 6 * sum(s in LEG_OUTPUTS for s in STATES)
+    checks = [("SP_Params", "SP_VK_PARAM", 0), ("SP_Inputs", "SP_VK_INPUT", 0), ("SP_Outputs", "SP_VK_OUTPUT", shadow)]
+    for struct, kind, extra in checks:
+        w(f"/* every field of {struct} is a variable of modelDescription.xml" + (" (or a state)" if extra else "") + " */")
+        w(f"typedef char sp_check_{struct}[(sizeof({struct}) == ({counts.get(kind, 0)} + {extra}) * sizeof(double)) ? 1 : -1];")
     w(f"typedef char sp_check_SP_SolverParams[(sizeof(SP_SolverParams) == {counts.get('SP_VK_SPARAM', 0)} * sizeof(double)) ? 1 : -1];")
     w("/* every field of SP_IntParams is an Integer parameter */")
     w(f"typedef char sp_check_SP_IntParams[(sizeof(SP_IntParams) == {counts.get('SP_VK_IPARAM', 0)} * sizeof(int)) ? 1 : -1];")
@@ -173,6 +201,9 @@ def main(xml_path, out_path):
     w(f"typedef char sp_check_stuck[({counts.get('SP_VK_STUCK', 0)} == SP_NLEGS) ? 1 : -1];")
     w(f"typedef char sp_check_events[({root.get('numberOfEventIndicators', '0')} == SP_NEVENTS) ? 1 : -1];")
     w(f"typedef char sp_check_states[({counts.get('SP_VK_STATE', 0)} == SP_NSTATES) ? 1 : -1];")
+    w(f"/* the chamber unit compiled in has this modelDescription's layout ({layout}) */")
+    w(f"typedef char sp_check_layout[(SP_NPNEU == {npl - 4}) ? 1 : -1];")
+
     w("\n#endif")
     with open(out_path, "w") as f:
         f.write("\n".join(out) + "\n")

@@ -619,7 +619,7 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
         if (flag == 2 && sp_domain_indicator(m->P, x) <= SP_DOMAIN_END_TOL) {
             /* z_dom reached 0: the end of the model's domain (docs/model.md 7.3, 11) */
             SP_Msg reason;
-            sp_domain_reason(m->P, x, &reason);
+            sp_domain_reason(m->P, m->IP, x, &reason);
             snprintf(msg->text, sizeof msg->text, "at t = %.9g s, %.460s", t, reason.text);
             st = SP_END;
             break;

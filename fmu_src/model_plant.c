@@ -75,11 +75,10 @@ static int check_real_value(const SP_Var *v, double value, SP_Msg *msg) {
 
 /* Continuous states, as set_states accepts them: finite. */
 static int check_states(const double x[SP_NSTATES], SP_Msg *msg) {
-    static const char *const Q[5] = {"p_d", "x_pos", "x_pos_dot", "d", "d_dot"};
     for (int k = 0; k < SP_NSTATES; k++)
         if (!isfinite(x[k])) {
-            snprintf(msg->text, sizeof msg->text, "state leg[%d].%s = %g is not finite; not applied", k / 5 + 1,
-                     Q[k % 5], x[k]);
+            snprintf(msg->text, sizeof msg->text, "state leg[%d].%s = %g is not finite; not applied",
+                     k / SP_NPL + 1, SP_STATE_NAMES[k % SP_NPL], x[k]);
             return -1;
         }
     return 0;
@@ -243,8 +242,8 @@ static int get_float64(void *m, const char *fn, const unsigned vr[], size_t nvr,
             if ((st = ensure_initial(S, fn)) != FC_OK) return st;
             value[k] = S->st.x[v->pos];
             /* a stuck piston's velocity is exactly 0 (the state may carry solver rounding) */
-            if (v->pos % 5 == SP_K_X_POS_DOT && S->st.IP.frictionModel == SP_FRICTION_STICK_SLIP &&
-                S->st.M.slip[v->pos / 5] == 0)
+            if (v->pos % SP_NPL == SP_K_X_POS_DOT && S->st.IP.frictionModel == SP_FRICTION_STICK_SLIP &&
+                S->st.M.slip[v->pos / SP_NPL] == 0)
                 value[k] = 0.0;
             break;
         case SP_VK_DERIV:
@@ -433,7 +432,7 @@ static int event_update(void *m, const char *fn, FM_EventInfo *info) {
     if (sp_domain_indicator(&S->st.P, S->st.x) <= SP_DOMAIN_END_TOL) {
         /* the state event of z_dom: the end of the model's domain (docs/model.md 11) */
         SP_Msg why;
-        sp_domain_reason(&S->st.P, S->st.x, &why);
+        sp_domain_reason(&S->st.P, &S->st.IP, S->st.x, &why);
         LOG(S, FC_WARNING, FC_LOG_WARNING, "%s: t = %.9g s: %s; the FMU requests the end of the simulation "
             "(terminateSimulation)", fn, S->st.core.time, why.text);
         info->terminate_simulation = 1;
@@ -519,7 +518,7 @@ static int terminated(void *m) { return ((Plant *)m)->terminated; }
  * A state, set or deserialized, is refused unless every field passes the checks a setter or
  * initialisation applies to it (check_state): the checksum only guards against accidents. */
 
-#define FMUSTATE_MAGIC 0x53504653u /* "SPFS" */
+#define FMUSTATE_MAGIC SP_FMUSTATE_MAGIC /* the chamber unit's (chamber_layout.h) */
 /* version 2: valveModel; version 3 (issue 9): + cs.method and the Co-Simulation integrator's
  * carry; version 3 (issue 13): + the interface and the sizes, fields checked; version 4: both.
  * Older buffers are refused with a message naming both versions. */
@@ -584,7 +583,7 @@ static const unsigned SIZES[6] = {(unsigned)N_PARAM_DOUBLES, (unsigned)N_INT_PAR
                                   SP_NSTATES, SP_NLEGS, (unsigned)N_SOLVER_DOUBLES};
 static const char *const SIZE_NAMES[6] = {"Real parameters", "Integer parameters", "inputs",
                                           "states", "legs", "solver parameters"};
-static const FC_Format FORMAT = {"StewartPneumatic", FMUSTATE_MAGIC, FMUSTATE_VERSION, 6, SIZES, SIZE_NAMES};
+static const FC_Format FORMAT = {SP_MODEL_IDENTIFIER, FMUSTATE_MAGIC, FMUSTATE_VERSION, 6, SIZES, SIZE_NAMES};
 
 /* The fields, in format order; the same function writes (dir = 0) and reads (dir = 1). */
 static void fields(FC_Bytes *b, void *p, int dir) {
@@ -742,7 +741,7 @@ static int directional_derivative(void *m, const char *fn, const unsigned vUnkno
 /* ---- the model --------------------------------------------------------------------------- */
 
 const FM_Model FM_THIS_MODEL = {
-    .name = "StewartPneumatic",
+    .name = SP_MODEL_IDENTIFIER,
     .token = SP_MODEL_GUID,
     .interfaces = FM_HAS_ME | FM_HAS_CS,
     .n_states = SP_NSTATES,

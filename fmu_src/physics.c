@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "chamber.h"
 #include "linalg.h"
 
 #define PI 3.14159265358979323846
@@ -20,7 +21,7 @@ static void set_msg(SP_Msg *msg, const char *fmt, ...) {
     va_end(ap);
 }
 
-static const char *const STATE_NAMES[5] = {"p_d", "x_pos", "x_pos_dot", "d", "d_dot"};
+const char *const SP_STATE_NAMES[SP_NPL] = {SP_PNEU_NAMES, "x_pos", "x_pos_dot", "d", "d_dot"};
 
 /* Index of the first non-finite of v[0..n-1], or -1. The common all-finite case is one
  * branch-free pass: v - v is +0 for a finite v and NaN otherwise, summed in four independent
@@ -424,8 +425,9 @@ static inline double min_nan(double a, double b) { return (a < b || a != a) ? a 
 
 /* z_dom of one leg: which = 0 chamber pressure, 1 leg length */
 static double leg_domain(const SP_Params *P, const double x[SP_NSTATES], int i, int *which) {
-    double stroke = P->d_max - P->d_min, p_d = x[SP_IDX(i, SP_K_P_D)], d = x[SP_IDX(i, SP_K_D)];
-    double p_min = min_nan(P->p_m + p_d / 2, P->p_m - p_d / 2);
+    double stroke = P->d_max - P->d_min, d = x[SP_IDX(i, SP_K_D)], p_p, p_n, p_d;
+    sp_chamber_pressures(P, x + SP_IDX(i, 0), &p_p, &p_n, &p_d);
+    double p_min = min_nan(p_p, p_n);
     double zp = (p_min - SP_P_FLOOR_FRACTION * P->p_atm) / P->p_atm;
     double zd = min_nan(d - (P->d_min - SP_D_MARGIN * stroke), (P->d_max + SP_D_MARGIN * stroke) - d) / stroke;
     *which = zd < zp;
@@ -439,7 +441,7 @@ double sp_domain_indicator(const SP_Params *P, const double x[SP_NSTATES]) {
     return z;
 }
 
-void sp_domain_reason(const SP_Params *P, const double x[SP_NSTATES], SP_Msg *msg) {
+void sp_domain_reason(const SP_Params *P, const SP_IntParams *IP, const double x[SP_NSTATES], SP_Msg *msg) {
     int leg = 0, which = 0;
     double z = INFINITY;
     for (int i = 0; i < SP_NLEGS; i++) {
@@ -447,17 +449,10 @@ void sp_domain_reason(const SP_Params *P, const double x[SP_NSTATES], SP_Msg *ms
         double zi = leg_domain(P, x, i, &w);
         if (zi < z) z = zi, leg = i, which = w;
     }
-    double p_d = x[SP_IDX(leg, SP_K_P_D)], d = x[SP_IDX(leg, SP_K_D)];
+    double d = x[SP_IDX(leg, SP_K_D)];
     double stroke = P->d_max - P->d_min;
     if (which == 0)
-        set_msg(msg,
-                "end of the model's domain: leg %d chamber pressure %s fell to %.4g Pa (p_floor = 0.01 "
-                "p_atm; p_d = %.6g Pa). The load on this leg (about A_pn p_d = %.5g N) exceeds what the "
-                "chambers can carry: the valve holds |F| <= A_pn (p_s - p_atm) = %.5g N, the closed "
-                "chambers |F| < 2 A_pn p_m = %.5g N (docs/model.md 8.4). Reduce the payload or the "
-                "external wrench, or raise p_s, p_m or A_pn",
-                leg + 1, p_d > 0 ? "p_n" : "p_p", P->p_m - fabs(p_d) / 2, p_d, P->A_pn * p_d,
-                P->A_pn * (P->p_s - P->p_atm), 2 * P->A_pn * P->p_m);
+        sp_chamber_floor_reason(P, IP, leg, x + SP_IDX(leg, 0), msg->text, sizeof msg->text);
     else
         set_msg(msg,
                 "end of the model's domain: leg %d length d = %.6g m reached the edge of its physical "
@@ -471,7 +466,9 @@ int sp_envelope_warning(const SP_Params *P, const SP_IntParams *IP, const double
                         SP_Msg *msg) {
     if (IP->valveModel != SP_VALVE_PHYSICAL) return 0;
     double mean = (P->p_s + P->p_atm) / 2;
-    if (fabs(P->p_m - mean) > 0.01 * mean) {
+    /* with a free mean pressure (two-chamber unit) each chamber settles at its source pressure,
+     * whatever p_m is (docs/model.md 8.5) */
+    if (SP_CHAMBER_FIXED_MEAN && fabs(P->p_m - mean) > 0.01 * mean) {
         set_msg(msg,
                 "p_m = %.6g Pa is not the mean of p_s and p_atm (%.6g Pa): with a saturated valve the "
                 "chamber pressures cannot reach p_s and p_atm together (docs/model.md 8.4)",
@@ -479,7 +476,8 @@ int sp_envelope_warning(const SP_Params *P, const SP_IntParams *IP, const double
         return 1;
     }
     for (int i = 0; i < SP_NLEGS; i++) {
-        double p_d = x[SP_IDX(i, SP_K_P_D)];
+        double p_p, p_n, p_d;
+        sp_chamber_pressures(P, x + SP_IDX(i, 0), &p_p, &p_n, &p_d);
         if (fabs(p_d) > P->p_s - P->p_atm) {
             set_msg(msg,
                     "leg %d needs p_d = %.6g Pa to hold its load at pose0, beyond what the valve can "
@@ -493,8 +491,9 @@ int sp_envelope_warning(const SP_Params *P, const SP_IntParams *IP, const double
 
 double sp_applied_force(const SP_Params *P, const SP_Modes *M, int i, const double x[SP_NSTATES]) {
     /* everything on the piston but friction, at x_pos_dot = 0 (7.1) */
-    double p_d = x[SP_IDX(i, SP_K_P_D)], xp = x[SP_IDX(i, SP_K_X_POS)];
+    double p_p, p_n, p_d, xp = x[SP_IDX(i, SP_K_X_POS)];
     double d = x[SP_IDX(i, SP_K_D)], dd = x[SP_IDX(i, SP_K_D_DOT)];
+    sp_chamber_pressures(P, x + SP_IDX(i, 0), &p_p, &p_n, &p_d);
     return P->A_pn * p_d - P->k_rod * (P->d_min + xp - d) + P->c_rod * dd +
            sp_end_stop(P, M->lower[i], M->upper[i], xp, 0.0);
 }
@@ -629,7 +628,7 @@ SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_In
                     i + 1, p_d, F[i], 2 * P->p_m);
             return SP_UNREACHABLE;
         }
-        x[SP_IDX(i, SP_K_P_D)] = p_d;
+        sp_chamber_initial(P, p_d, x + SP_IDX(i, 0));
         x[SP_IDX(i, SP_K_X_POS)] = xp;
         x[SP_IDX(i, SP_K_X_POS_DOT)] = 0.0;
         x[SP_IDX(i, SP_K_D)] = K.d[i];
@@ -674,7 +673,7 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
     double d[SP_NLEGS], d_dot[SP_NLEGS];
     int bad = first_nonfinite(x, SP_NSTATES);
     if (bad >= 0) {
-        set_msg(msg, "state leg[%d].%s is not finite", bad / 5 + 1, STATE_NAMES[bad % 5]);
+        set_msg(msg, "state leg[%d].%s is not finite", bad / SP_NPL + 1, SP_STATE_NAMES[bad % SP_NPL]);
         return SP_DOMAIN;
     }
     for (int i = 0; i < SP_NLEGS; i++) {
@@ -717,9 +716,9 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
         int stuck = stick_slip && M->slip[i] == 0;
         /* A stuck piston's velocity is 0 by the mode's constraint (7.1); the state may carry
          * rounding (~1e-33) from the solver's linear algebra, which is not physics. */
-        double p_d = x[SP_IDX(i, SP_K_P_D)], xp = x[SP_IDX(i, SP_K_X_POS)],
+        double p_p, p_n, p_d, xp = x[SP_IDX(i, SP_K_X_POS)],
                xpd = stuck ? 0.0 : x[SP_IDX(i, SP_K_X_POS_DOT)];
-        double p_p = P->p_m + p_d / 2, p_n = P->p_m - p_d / 2;
+        sp_chamber_pressures(P, x + SP_IDX(i, 0), &p_p, &p_n, &p_d); /* the chamber unit (chamber.h) */
         double v_p = P->V_0p + P->A_pn * xp, v_n = P->V_0n + P->A_pn * (stroke - xp);
         /* The domain ends where a chamber pressure reaches p_floor > 0 (z_dom, docs/model.md 11);
          * between there and -p_atm the equations are evaluated as their continuous extension
@@ -741,10 +740,8 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
         double F = P->k_rod * (P->d_min + xp - d[i]) + P->c_rod * (xpd - d_dot[i]);
         double Fstop = sp_end_stop(P, M->lower[i], M->upper[i], xp, xpd);
         ev->F_app[i] = sp_applied_force(P, M, i, x);
-        /* eq. 54 minus eq. 53 with the valve's mass flows (docs/model.md 8); with valveModel 1,
-         * mdot_p = -mdot_n = k_v V and this is exactly the paper's (and eq. 61's) expression */
-        ev->dx[SP_IDX(i, SP_K_P_D)] = -P->gamma1 * P->A_pn * (p_p / v_p + p_n / v_n) * xpd +
-                                     P->gamma1 * P->R_g * P->T_s * (mdot_p / v_p - mdot_n / v_n);
+        /* eqs. 53-54 as the chamber unit integrates them (p_d: their difference; p_p, p_n) */
+        sp_chamber_rates(P, p_p, p_n, v_p, v_n, xpd, mdot_p, mdot_n, ev->dx + SP_IDX(i, 0));
         ev->out.mdot_p[i] = mdot_p;
         ev->out.mdot_n[i] = mdot_n;
         mdot_supply += mdot_s;
@@ -763,6 +760,7 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
         ev->out.F[i] = F;
         ev->out.p_p[i] = p_p;
         ev->out.p_n[i] = p_n;
+        ev->out.p_d[i] = p_d;
     }
 
     ev->out.mdot_supply = mdot_supply;
@@ -824,7 +822,7 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
     memcpy(ev->out.omega, w, 3 * sizeof(double));
     if (full) sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
     if ((bad = first_nonfinite(ev->dx, SP_NSTATES)) >= 0) {
-        set_msg(msg, "the derivative of leg[%d].%s is not finite", bad / 5 + 1, STATE_NAMES[bad % 5]);
+        set_msg(msg, "the derivative of leg[%d].%s is not finite", bad / SP_NPL + 1, SP_STATE_NAMES[bad % SP_NPL]);
         return SP_DOMAIN;
     }
     /* outputs and event indicators too: a result that overflows is not returned as valid */
@@ -874,9 +872,10 @@ int sp_check_modes(const SP_Modes *M, SP_Msg *msg) {
 
 double sp_time_scale(const SP_Params *P, const char **which) {
     /* Piston (mass M_p): rod spring, end-stop spring and the two air springs in parallel. The
-     * air spring of a chamber is gamma1 A_pn^2 p / v (eqs. 53-54 linearised in x_pos); inside
-     * the domain p < 2 p_m (p_p + p_n = 2 p_m, both > 0) and v >= V_0 inside the stroke. */
-    const double k_air = P->gamma1 * P->A_pn * P->A_pn * 2 * P->p_m * (1 / P->V_0p + 1 / P->V_0n);
+     * air spring of a chamber is gamma1 A_pn^2 p / v (eqs. 53-54 linearised in x_pos), with p
+     * at most the chamber unit's sp_chamber_p_max (2 p_m for the fixed mean, where p_p + p_n =
+     * 2 p_m, both > 0) and v >= V_0 inside the stroke. */
+    const double k_air = P->gamma1 * P->A_pn * P->A_pn * sp_chamber_p_max(P) * (1 / P->V_0p + 1 / P->V_0n);
     const double k_piston = P->k_rod + P->k_stop + k_air;
     double tau = sqrt(P->M_p / k_piston);
     const char *w = "the piston on its springs, sqrt(M_p / (k_rod + k_stop + k_air)) with the air springs "

@@ -12,14 +12,21 @@
 #define SP_PRINTF(a, b)
 #endif
 
+/* The chamber unit's state layout (chamber.h): SP_NPNEU pneumatic states first in each leg, 1 for
+ * the default FMU (p_d), 2 for the two-chamber one (p_p, p_n); the include path picks the unit. */
+#include "chamber_layout.h"
+
 #define SP_NLEGS 6
-#define SP_NSTATES 30 /* per leg: p_d, x_pos, x_pos_dot, d, d_dot */
+#define SP_NPL (SP_NPNEU + 4) /* states per leg: the pneumatic ones, x_pos, x_pos_dot, d, d_dot */
+#define SP_NSTATES (SP_NLEGS * SP_NPL) /* 30 (default), 36 (two-chamber) */
 #define SP_NEVENTS 19 /* per leg: friction, lower end stop, upper end stop; then the domain (docs/model.md 7.3) */
 #define SP_EV_DOMAIN 18 /* index of the domain indicator z_dom */
 
 /* State index of quantity k (SP_K_*) of leg i (0-based), docs/model.md section 9. */
-#define SP_IDX(i, k) (5 * (i) + (k))
-enum { SP_K_P_D = 0, SP_K_X_POS = 1, SP_K_X_POS_DOT = 2, SP_K_D = 3, SP_K_D_DOT = 4 };
+#define SP_IDX(i, k) (SP_NPL * (i) + (k))
+enum { SP_K_X_POS = SP_NPNEU, SP_K_X_POS_DOT, SP_K_D, SP_K_D_DOT };
+/* The names of a leg's states, in SP_IDX order (leg[i].<name>). */
+extern const char *const SP_STATE_NAMES[SP_NPL];
 
 /* Every field is a Real parameter of modelDescription.xml with the same name (c_B[1] -> c_B[0],
  * pose0.x .. pose0.gamma -> pose0[0..5]); the generated variable table refers to the fields by
@@ -74,6 +81,7 @@ typedef struct {
     double vel[3];   /* velocity of the reference point, base frame [m/s] */
     double omega[3]; /* angular velocity, base frame [rad/s] */
     double F[SP_NLEGS], p_p[SP_NLEGS], p_n[SP_NLEGS], theta_A[SP_NLEGS], theta_B[SP_NLEGS];
+    double p_d[SP_NLEGS];  /* p_p - p_n (eq. 60): the default model's state, the two-chamber one's output */
     double F_fr[SP_NLEGS]; /* friction force on the piston, opposing positive x_pos_dot */
     double mdot_p[SP_NLEGS], mdot_n[SP_NLEGS]; /* valve mass flow into chamber p, n [kg/s] */
     double mdot_supply;    /* total mass flow drawn from the supply [kg/s] */
@@ -186,7 +194,7 @@ double sp_orifice_flow(const SP_Params *P, double p_1, double p_2);
 /* Domain indicator z_dom of the states (7.3): > 0 inside the model's domain. */
 double sp_domain_indicator(const SP_Params *P, const double x[SP_NSTATES]);
 /* Why z_dom reached 0 at x: leg, quantity and what the user can change (11). */
-void sp_domain_reason(const SP_Params *P, const double x[SP_NSTATES], SP_Msg *msg);
+void sp_domain_reason(const SP_Params *P, const SP_IntParams *IP, const double x[SP_NSTATES], SP_Msg *msg);
 /* z_dom at or below this ends the simulation (the state at a located root, to rounding). */
 #define SP_DOMAIN_END_TOL 1e-6
 /* Warnings about the operating envelope at the initial state x (8.4): returns 1 and a message if

@@ -8,9 +8,11 @@ Plant/CSPlant drivers.
 Each case runs in its own process (tests/test_survival.py starts it with a timeout, so a hang
 fails the test instead of freezing CI) and prints one JSON line per run:
 
-    python tests/survival.py CASE [CASE ...]          e.g.  hold_all+ random:cs:1 bang:me:2
+    python tests/survival.py [--plant two] CASE [CASE ...]     e.g.  hold_all+ random:cs:1 bang:me:2
 
 A case name is KIND[:DRIVER[:FRICTION[:MASS]]] (defaults: fmpy-cs, 2, 50); see CASES below.
+--plant two runs the two-chamber FMU (dist/StewartPneumaticTwoChamber.fmu, docs/model.md 8.5)
+instead of the default one.
 """
 import json
 import os
@@ -29,7 +31,9 @@ from harness import held_input_signal  # noqa: E402
 from stewartpneumatic import CSPlant, Plant  # noqa: E402
 from stewartpneumatic.plant import INPUT_NAMES  # noqa: E402
 
-FMU = ROOT / "dist" / "StewartPneumatic.fmu"
+PLANTS = {"default": ROOT / "dist" / "StewartPneumatic.fmu",
+          "two": ROOT / "dist" / "StewartPneumaticTwoChamber.fmu"}
+FMU = PLANTS["default"]
 DT = 1e-3
 U_MAX = 10.0
 LEGS = range(1, 7)
@@ -189,5 +193,8 @@ def run_case(name):
 
 
 if __name__ == "__main__":
-    for case in sys.argv[1:]:
+    args = sys.argv[1:]
+    if args[:1] == ["--plant"]:
+        FMU, args = PLANTS[args[1]], args[2:]
+    for case in args:
         print(json.dumps(run_case(case)), flush=True)

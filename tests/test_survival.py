@@ -10,7 +10,11 @@ docs/model.md 8.4: a chamber can be pushed beyond the valve's source pressure on
 kinetic energy E of the moving masses (platform and pistons, the largest seen in the run)
 compressing a gas volume (at least v_min, the smallest chamber volume seen); for small runs it is
 tight, for the violent resonant ones (the sine sweep) loose. Held saturation is checked tighter:
-after 10 s the pressures have settled at p_s and p_atm (within 0.2 %)."""
+after 10 s the pressures have settled at p_s and p_atm (within 0.2 %).
+
+Both plant FMUs run the matrix: the default one and the two-chamber one (docs/model.md 8.5).
+With SP_SURVIVAL_T=10 the runs listed in ENDS end early instead, cleanly, at their documented
+reason (issue 20's decision, docs/validation.md)."""
 import json
 import os
 import subprocess
@@ -51,9 +55,9 @@ def params(fmu_path):
     return {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
 
 
-def _run(cases, timeout):
+def _run(cases, timeout, plant="default"):
     env = dict(os.environ)
-    r = subprocess.run([sys.executable, str(SURVIVAL), *cases], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, str(SURVIVAL), "--plant", plant, *cases], capture_output=True, text=True,
                        timeout=timeout, env=env, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-3000:]
     rows = [json.loads(line) for line in r.stdout.splitlines() if line.startswith("{")]
@@ -61,18 +65,47 @@ def _run(cases, timeout):
     return rows
 
 
+# Runs that end before SP_SURVIVAL_T = 10 s, cleanly, at a documented reason (issue 20's decision;
+# docs/validation.md): plant -> case -> what the FMU's last message must say. The default FMU: the
+# dynamic overload of its fixed mean pressure (docs/model.md 8.4). The two-chamber FMU carries those
+# past the overload; the runs that then walk the platform to the edge of its workspace (joints
+# beyond their limits, no joint stops in the model) end there, at the kinematic reason.
+ENDS = {
+    "default": {"diverge:csplant:1": "chamber pressure p_", "wrench:csplant:1": "chamber pressure p_"},
+    "two": {},
+}
+
+
+def check_clean_end(x, plant):
+    """An early end as the termination rule asks (docs/model.md 11): the FMU said why, once, and
+    that the simulation ends (fmi2Terminated); the run returned promptly with the results so far."""
+    why = ENDS[plant].get(x["case"])
+    assert why is not None, x
+    last = x["messages"][-1]
+    assert "fmi2Terminated is true" in last and why in last, x
+    assert sum("fmi2Terminated is true" in m for m in x["messages"]) == 1, x
+    assert x["wall"] < 120, x
+
+
+@pytest.mark.parametrize("plant", ["default", "two"])
 @pytest.mark.parametrize("group", list(GROUPS))
-def test_survival_matrix(group, params, fmu_path):
+def test_survival_matrix(group, plant, params, fmu_path):
+    """The matrix on the default FMU and on the two-chamber FMU (docs/model.md 8.5): what the
+    module docstring says, for both; with SP_SURVIVAL_T=10 the runs of ENDS end cleanly instead."""
     T_fast = float(os.environ.get("SP_SURVIVAL_T", "2"))
     # a bound on the group's wall time so that a hang fails: generous against the measured
     # cost (~3 s a held 10 s run, ~3 ms a 1 kHz step on a loaded 2-core machine)
     timeout = 120 + len(GROUPS[group]) * (60 + 6 * T_fast * 10)
-    rows = _run(GROUPS[group], timeout)
+    rows = _run(GROUPS[group], timeout, plant)
     out = ROOT / "results" / "survival"
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"{group}.json").write_text(json.dumps(rows, indent=1))   # the figures of docs/validation.md
+    name = group if plant == "default" else f"two-{group}"
+    (out / f"{name}.json").write_text(json.dumps(rows, indent=1))   # the figures of docs/validation.md
     g, p_s, p_atm = params["gamma1"], params["p_s"], params["p_atm"]
     for x in rows:
+        if x["t_end"] < x["T"] - 1e-9:
+            check_clean_end(x, plant)
+            continue
         assert x["t_end"] == pytest.approx(x["T"], abs=1e-9), x
         assert x["finite"], x
         assert not any("Discard" in m or "domain" in m for m in x["messages"]), x

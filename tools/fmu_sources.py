@@ -98,6 +98,13 @@ def sources_of(objects, command_sets) -> list:
             cands = [c for c in all_cmds if c["output"] == Path(obj)]
         else:
             cands = [c for c in all_cmds if c["output"].name == obj]
+            # one source compiled into two libraries (physics.c into sp_physics and sp_physics_two,
+            # with different chamber units on the include path): the archive's own object
+            # directory, CMake's CMakeFiles/<target>.dir, says which command built this member
+            target = Path(archive).name.removeprefix("lib").removesuffix(".a") + ".dir"
+            own = [c for c in cands if target in c["output"].parts]
+            if len(cands) > 1 and own:
+                cands = own
         files = {c["file"] for c in cands}
         if len(files) != 1:
             raise RuntimeError(f"fmu_sources: object {archive or ''}({obj}) maps to {sorted(map(str, files))}")
