@@ -16,6 +16,7 @@ from .simulation import simulate
 from .hybrid import I_DOM, domain_indicator
 from .valve import orifice_flow
 from .valve_sizing import valve_cv_for_kv
+from . import two_chamber          # the two-chamber model (docs/model.md 8.5), 36 states
 
 __all__ = [
     "load_params", "model_variables", "output_names", "state_names", "state_nominals",
@@ -27,5 +28,5 @@ __all__ = [
     "derivatives", "initial_state", "outputs", "simulate",
     "EVENT_KINDS", "N_INDICATORS", "SLIP_NEG", "SLIP_POS", "SMOOTH", "STUCK", "Modes",
     "applied_forces", "event_indicators", "handle_event", "initial_modes",
-    "I_DOM", "domain_indicator", "orifice_flow", "valve_cv_for_kv",
+    "I_DOM", "domain_indicator", "orifice_flow", "valve_cv_for_kv", "two_chamber",
 ]

@@ -143,49 +143,62 @@ def domain_limits(params):
     return 0.01 * params["p_atm"], params["d_min"] - 0.05 * L, params["d_max"] + 0.05 * L
 
 
-def domain_terms(params, x):
+def _chamber_pressures(params, X, pressures):
+    """(p_p, p_n) per leg: ``pressures`` when the chambers are states (the two-chamber model,
+    s. 8.5), else from the p_d column with the fixed mean p_m (s. 8)."""
+    return legs.chamber_pressures(params, X[:, 0]) if pressures is None else pressures
+
+
+def domain_terms(params, x, pressures=None):
     """The three per-leg terms of z_dom (s. 7.3), shape (6, 3): (min(p_p, p_n) - p_floor)/p_atm,
-    (d - d_lo)/stroke, (d_hi - d)/stroke."""
+    (d - d_lo)/stroke, (d_hi - d)/stroke.  ``pressures``: see _chamber_pressures."""
     X = _legs(x)
     L = legs.stroke(params)
     p_floor, d_lo, d_hi = domain_limits(params)
-    pp, pn = legs.chamber_pressures(params, X[:, 0])
+    pp, pn = _chamber_pressures(params, X, pressures)
     d = X[:, 3]
     return np.stack([(np.minimum(pp, pn) - p_floor) / params["p_atm"],
                      (d - d_lo) / L, (d_hi - d) / L], axis=1)
 
 
-def domain_indicator(params, x):
+def domain_indicator(params, x, pressures=None):
     """z_dom (s. 7.3): the distance to the end of the model's domain; > 0 inside."""
-    return float(np.min(domain_terms(params, x)))
+    return float(np.min(domain_terms(params, x, pressures)))
 
 
-def domain_reason(params, x, t=None):
+def domain_reason(params, x, t=None, pressures=None):
     """The message of s. 11 for the term of z_dom that is smallest at x: the leg, the quantity,
-    its value, and what the user can change."""
+    its value, and what the user can change.  ``pressures``: see _chamber_pressures (the
+    two-chamber model's chambers empty under a load, not under a fixed mean, s. 8.5)."""
     X = _legs(x)
-    z = domain_terms(params, x)
+    z = domain_terms(params, x, pressures)
     i, k = np.unravel_index(int(np.argmin(z)), z.shape)
     p_floor, d_lo, d_hi = domain_limits(params)
     at = "" if t is None else f"t = {t:.9g} s: "
     if k == 0:
-        pp, pn = legs.chamber_pressures(params, X[i, 0])
+        pp, pn = _chamber_pressures(params, X, pressures)
+        pp, pn = pp[i], pn[i]
         name, val = ("p_p", pp) if pp <= pn else ("p_n", pn)
+        why = ("the load on the leg is beyond what its chambers can carry with a fixed mean "
+               "pressure (docs/model.md 8.4); reduce the load, or raise p_m, p_s or A_pn"
+               if pressures is None else
+               "the chamber emptied: the load on the leg is beyond what its chambers can carry, "
+               "or valveModel 1's ideal flow source drained it (docs/model.md 8.5); reduce the "
+               "load or the valve command, or raise p_m, p_s or A_pn")
         return (f"{at}leg {i + 1}: chamber pressure {name} = {val:.6g} Pa reached p_floor = "
-                f"{p_floor:.6g} Pa (1 % of p_atm; p_d = {X[i, 0]:.6g} Pa): the load on the leg is "
-                "beyond what its chambers can carry with a fixed mean pressure (docs/model.md 8.4); "
-                "reduce the load, or raise p_m, p_s or A_pn")
+                f"{p_floor:.6g} Pa (1 % of p_atm; p_d = {X[i, 0]:.6g} Pa): {why}")
     edge = "lower" if k == 1 else "upper"
     return (f"{at}leg {i + 1}: leg length d = {X[i, 3]:.6g} m reached the {edge} edge of its range "
             f"[d_lo, d_hi] = [{d_lo:.6g}, {d_hi:.6g}] m (docs/model.md 11): reduce the load or "
             "the commanded motion, or change d_min, d_max")
 
 
-def event_indicators(params, x, u=None, F_ext=None, M_ext=None, modes=None):
+def event_indicators(params, x, u=None, F_ext=None, M_ext=None, modes=None, pressures=None):
     """The 19 event indicators of s. 7.3: index 3 (i-1) + k (k = 0 friction, 1 lower stop,
     2 upper stop), then z_dom at index 18.  Each is positive while the current mode holds (z_dom:
     inside the domain).  (u, F_ext, M_ext are accepted for the FMI-like signature; the
-    indicators depend on the per-leg states only.)"""
+    indicators depend on the per-leg states only.)  ``pressures``: the chamber pressures of
+    z_dom, see _chamber_pressures."""
     if modes is None:
         raise ValueError("event_indicators needs the discrete state (modes)")
     fm = _check_modes(params, modes)
@@ -200,7 +213,7 @@ def event_indicators(params, x, u=None, F_ext=None, M_ext=None, modes=None):
         g[:, 0] = np.where(modes.mode == STUCK, params["F_s0"] - np.abs(F_app), modes.mode * v)
     g[:, 1] = np.where(modes.lower, -x_pos, x_pos)
     g[:, 2] = np.where(modes.upper, x_pos - L, L - x_pos)
-    return np.r_[g.reshape(-1), domain_indicator(params, x)]
+    return np.r_[g.reshape(-1), domain_indicator(params, x, pressures)]
 
 
 def _handle_event(params, x, modes):

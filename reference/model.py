@@ -26,15 +26,17 @@ def _legs_view(x):
     return x.reshape(N_LEGS, 5)
 
 
-def initial_state(params, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0)):
+def initial_state(params, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), warn_mean=True):
     """Static equilibrium at pose0 with u = 0 (docs/model.md s. 10).
 
     Rod forces from the Lagrangian equilibrium J_q^T F + Q_ext - G = 0 (q_dot = q_ddot = 0), i.e.
     F = J_q^-T (G - Q_ext) (identical to F = -J^-T (W_grav + W_ext)).  Raises ValueError naming
     the leg when x_pos leaves [0, stroke] or a chamber pressure is not positive, or naming the
     parameter when a valve parameter fails the checks of s. 8; warns (RuntimeWarning) when a
-    leg's p_d lies outside the physical valve's envelope |p_d| <= p_s - p_atm (s. 10 step 4)."""
-    valve.check_params(params)
+    leg's p_d lies outside the physical valve's envelope |p_d| <= p_s - p_atm (s. 10 step 4).
+    ``warn_mean=False`` drops the warning of s. 8.4 about p_m off the mean of p_s and p_atm
+    (the two-chamber model, s. 8.5, does not give it)."""
+    valve.check_params(params, warn_mean=warn_mean)
     q0 = _pose0(params)
     d, _, _ = ik(params, q0)
     Jq = jacobian_q(params, q0)
@@ -66,14 +68,15 @@ def initial_state(params, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0)):
     return X.reshape(-1)
 
 
-def _check_domain(params, X):
+def _check_domain(params, X, pressures=None):
     """docs/model.md s. 11: refuse chamber pressures <= -p_atm, non-positive volumes and leg
     lengths out of range.  Pressures between -p_atm and p_floor are evaluated as the equations'
     continuous extension (s. 11; the orifice law of s. 8.1 then sees choked inflow): the domain
     event ends a simulation before such a state is accepted, but a solver's trial step may reach
-    one."""
+    one.  ``pressures`` = (p_p, p_n) per leg when they are states (the two-chamber model, s. 8.5);
+    by default they follow from the p_d column with the fixed mean p_m."""
     L = legs.stroke(params)
-    pp, pn = legs.chamber_pressures(params, X[:, P_D])
+    pp, pn = legs.chamber_pressures(params, X[:, P_D]) if pressures is None else pressures
     vp, vn = legs.chamber_volumes(params, X[:, X_POS])
     dlo, dhi = params["d_min"] - 0.05 * L, params["d_max"] + 0.05 * L
     p_lo = -params["p_atm"]
@@ -101,8 +104,10 @@ def _fk_guess(params, X, pose_guess):
     return _default_guess(a, bB, X[:, D])
 
 
-def _leg_terms(params, X, u, modes):
-    """Per-leg quantities (s. 6-8): (v, F, F_fr, p_d_dot, x_pos_ddot, stuck).
+def _piston_terms(params, X, modes):
+    """Per-leg mechanical quantities (s. 6-7): (v, F, F_fr, x_pos_ddot, stuck); the chamber
+    pressures enter only as the p_d column of X (A_pn p_d on the piston), so that both chamber
+    models (s. 8, 8.5) share them.
 
     ``v`` is the piston velocity the equations use: the state x_pos_dot, except for a stuck
     piston (frictionModel 2), whose velocity is held at exactly 0 (s. 7.1) -- it then enters the
@@ -131,27 +136,35 @@ def _leg_terms(params, X, u, modes):
         else:                                  # s. 7.1: stuck -> friction balances F_app
             F_fr = np.where(stuck, F_pist, legs.friction_slip(params, v, modes.mode))
         acc = np.where(stuck, 0.0, (F_pist - F_fr) / Mp)
-    pd_dot = legs.pressure_rate(params, p_d, x_pos, v, u)                    # s. 8 (eqs. 53-54)
-    return v, F, F_fr, pd_dot, acc, stuck
+    return v, F, F_fr, acc, stuck
 
 
 def _rhs(params, x, u, F_ext, M_ext, pose_guess, modes=None):
     """(dx[30], pose[6], J_q[6,6] at pose)."""
     X = _legs_view(x)
     _check_domain(params, X)
-    d, d_dot = X[:, D], X[:, D_DOT]
     u = np.broadcast_to(np.asarray(u, dtype=float), (N_LEGS,))
-    v, F, _, pd_dot, acc, _ = _leg_terms(params, X, u, modes)
+    dX, q, Jq = _mechanical_rhs(params, X, F_ext, M_ext, pose_guess, modes)
+    dX[:, P_D] = legs.pressure_rate(params, X[:, P_D], X[:, X_POS], dX[:, X_POS], u)  # s. 8
+    return dX.reshape(-1), q, Jq
+
+
+def _mechanical_rhs(params, X, F_ext, M_ext, pose_guess, modes):
+    """(dX[6, 5], pose[6], J_q[6,6] at pose) of the per-leg view X (p_d in column P_D): the
+    derivatives of x_pos, x_pos_dot, d, d_dot (s. 5-7); column P_D of dX is left for the chamber
+    model to fill (s. 8 or 8.5).  dX[:, X_POS] is the piston velocity the equations use (0 for
+    a stuck piston), which is also the one the chamber model must use."""
+    d, d_dot = X[:, D], X[:, D_DOT]
+    v, F, _, acc, _ = _piston_terms(params, X, modes)
     q, Jq = _fk(params, d, _fk_guess(params, X, pose_guess), check_singular=False)  # s. 4 (eq. 16)
     d_ddot, js = leg_accelerations(params, q, d_dot, F, F_ext, M_ext, Jq)    # s. 5 (eqs. 44-47);
     # (joint_space checks the conditioning of J_q)
     dX = np.empty_like(X)
-    dX[:, P_D] = pd_dot
     dX[:, X_POS] = v
     dX[:, X_POS_DOT] = acc
     dX[:, D] = d_dot
     dX[:, D_DOT] = d_ddot
-    return dX.reshape(-1), q, js["J_q"]
+    return dX, q, js["J_q"]
 
 
 def derivatives_and_pose(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None,
@@ -185,15 +198,24 @@ def outputs(params, x, modes=None, pose_guess=None, u=None):
     piston the static friction that balances the applied force, F_fr = F_app."""
     X = _legs_view(x)
     _check_domain(params, X)
+    u = np.zeros(N_LEGS) if u is None else np.broadcast_to(np.asarray(u, dtype=float), (N_LEGS,))
+    return _outputs(params, X, modes, pose_guess, legs.chamber_pressures(params, X[:, P_D]),
+                    legs.mass_flows(params, X[:, P_D], u))
+
+
+def _outputs(params, X, modes, pose_guess, pressures, flows, extra=None):
+    """outputs() of the per-leg view X (p_d in column P_D; domain already checked) with the
+    chamber pressures (p_p, p_n) and the valve's flows (mdot_p, mdot_n, mdot_s) per leg given by
+    the chamber model (s. 8 or 8.5); ``extra``: more outputs (name -> value), listed after the
+    modelDescription's."""
     p_d, x_pos, x_pos_dot, d, d_dot = X.T
-    _, F, F_fr, _, _, stuck = _leg_terms(params, X, np.zeros(N_LEGS), modes)
+    _, F, F_fr, _, stuck = _piston_terms(params, X, modes)
     q = fk(params, d, _fk_guess(params, X, pose_guess))
     J = jacobian(params, q)
     twist = np.linalg.solve(J, d_dot)                       # t = J^-1 d_dot (s. 4)
-    pp, pn = legs.chamber_pressures(params, p_d)
+    pp, pn = pressures
     thA, thB = joint_angles(params, q)
-    u = np.zeros(N_LEGS) if u is None else np.broadcast_to(np.asarray(u, dtype=float), (N_LEGS,))
-    mdot_p, mdot_n, mdot_s = legs.mass_flows(params, p_d, u)
+    mdot_p, mdot_n, mdot_s = flows
     out = {}
     for k, n in enumerate(("x", "y", "z", "alpha", "beta", "gamma")):
         out[f"pose.{n}"] = float(q[k])
@@ -213,6 +235,7 @@ def outputs(params, x, modes=None, pose_guess=None, u=None):
         out[pre + "mdot_p"] = float(mdot_p[i])
         out[pre + "mdot_n"] = float(mdot_n[i])
     out["mdot_supply"] = float(np.sum(mdot_s))
+    out.update(extra or {})
     names = output_names()
     missing = set(names) - set(out)
     if missing:

@@ -37,14 +37,16 @@ detection (same solver, same brentq with xtol = rtol = 4 eps), plus:
 Stuck pistons: der(x_pos) = der(x_pos_dot) = 0 exactly and the Newton matrix has zero rows and
 columns for them (model.ode_jacobian), so their states stay bit-identical while stuck.
 """
+from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
 from scipy.integrate import DOP853, LSODA, RK23, RK45
 from scipy.optimize import brentq
 
-from . import hybrid
-from .hybrid import I_DOM, _handle_event, domain_reason, event_indicators, initial_modes
+from . import hybrid, model
+from .hybrid import I_DOM
 from .kinematics import ModelDomainError
-from .model import _rhs, initial_state, ode_jacobian, outputs
 from .params import N_STATES, output_names, state_nominals
 from .solvers import BDFFloor, RadauFloor
 
@@ -54,13 +56,41 @@ EPS = np.finfo(float).eps
 MAX_EVENTS_PER_INTERVAL = 5000         # a guard against an event storm (Zeno), not a model limit
 
 
+@dataclass(frozen=True)
+class ModelFunctions:
+    """What ``simulate`` needs of a model, for its state layout: the number of states, where
+    the leg lengths d are in x (the warm start of forward kinematics), the states' nominals
+    (the default atol) and the model's functions, with the signatures of the default model's
+    (reference.model, reference.hybrid).  DEFAULT_MODEL is the 30-state model of
+    docs/model.md s. 9; reference.two_chamber.MODEL the 36-state model of s. 8.5."""
+    n_states: int
+    d_index: slice
+    nominals: Callable
+    initial_state: Callable
+    rhs: Callable                 # (params, x, u, F_ext, M_ext, pose_guess, modes) -> (dx, q, J_q)
+    ode_jacobian: Callable        # (params, x, u, F_ext, M_ext, pose_guess=, modes=) -> (Jac, q, J_q)
+    outputs: Callable
+    event_indicators: Callable
+    handle_event: Callable        # (params, x, modes) -> (x, modes, reset, transitions)
+    initial_modes: Callable
+    domain_reason: Callable
+
+
+DEFAULT_MODEL = ModelFunctions(
+    n_states=N_STATES, d_index=slice(3, None, 5), nominals=state_nominals,
+    initial_state=model.initial_state, rhs=model._rhs, ode_jacobian=model.ode_jacobian,
+    outputs=model.outputs, event_indicators=hybrid.event_indicators,
+    handle_event=hybrid._handle_event, initial_modes=hybrid.initial_modes,
+    domain_reason=hybrid.domain_reason)
+
+
 def _G(g):
     """Monitored indicator values: exact zeros count as 'the mode still holds' (see above)."""
     return np.where(g == 0.0, 1.0, g)
 
 
 def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=None, jac="approx",
-             modes0=None):
+             modes0=None, model=None):
     """Simulate the hybrid model on ``t_grid``; ``inputs`` has shape (len(t_grid), 12):
     u1..u6, F_ext1..3, M_ext1..3.  Row k is held constant on [t_k, t_{k+1}) (as fmpy's Model
     Exchange simulate holds inputs).
@@ -72,7 +102,10 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     lets the solver difference the derivatives.  frictionModel (params) selects smooth (1) or
     stick-slip (2) friction; end-stop contacts are events in both.
 
-    Returns {'t': t_grid, 'x': (N, 30), <every output name>: (N,) (including 'leg[i].stuck',
+    ``model`` (a ModelFunctions, default DEFAULT_MODEL, the 30-state model) selects the model
+    and its state layout (reference.two_chamber.simulate passes its own).
+
+    Returns {'t': t_grid, 'x': (N, n_states), <every output name>: (N,) (including 'leg[i].stuck',
     0/1), 'events': [(t, leg (1-based), kind), ...] in time order, 'n_events': len(events),
     'terminated': bool, 't_stop': float, 'reason': str or None}, kind in hybrid.EVENT_KINDS.
     The state and outputs at t_k are those after any event at t_k that the interval starting
@@ -101,20 +134,24 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     if jac not in ("approx", "fd"):
         raise ValueError("jac must be 'approx' or 'fd'")
     Solver = _SOLVERS[method]
+    mf = DEFAULT_MODEL if model is None else model
+    n_states, i_d = mf.n_states, mf.d_index
+    _rhs, ode_jacobian, outputs = mf.rhs, mf.ode_jacobian, mf.outputs
+    event_indicators, _handle_event = mf.event_indicators, mf.handle_event
     if atol is None:
-        atol = rtol * np.asarray(state_nominals())
+        atol = rtol * np.asarray(mf.nominals())
     if x0 is None:
-        x0 = initial_state(params, inputs[0, 6:9], inputs[0, 9:12])
+        x0 = mf.initial_state(params, inputs[0, 6:9], inputs[0, 9:12])
     x = np.array(x0, dtype=float)
-    if x.shape != (N_STATES,):
-        raise ValueError(f"x0 must have shape ({N_STATES},)")
-    modes = initial_modes(params, x) if modes0 is None else modes0.copy()
+    if x.shape != (n_states,):
+        raise ValueError(f"x0 must have shape ({n_states},)")
+    modes = mf.initial_modes(params, x) if modes0 is None else modes0.copy()
     hybrid._check_modes(params, modes)
     if event_indicators(params, x, modes=modes)[I_DOM] < 0.0:
-        raise ValueError("initial state outside the model's domain: " + domain_reason(params, x))
+        raise ValueError("initial state outside the model's domain: " + mf.domain_reason(params, x))
 
     names = output_names()
-    X = np.empty((n + 1, N_STATES))          # one spare row for a domain end between grid points
+    X = np.empty((n + 1, n_states))          # one spare row for a domain end between grid points
     T = np.empty(n + 1)
     Y = None
     events = []
@@ -129,7 +166,7 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     slot = [0]
 
     def guess(xx):
-        d = xx[3::5]
+        d = xx[i_d]
         k = int(np.argmin(np.abs(cache_d - d).max(axis=1)))
         qk, Jk = cache_q[k], cache_J[k]
         if qk is None:
@@ -141,7 +178,7 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
 
     def remember(xx, q, Jq):
         k = slot[0]
-        cache_d[k] = xx[3::5]
+        cache_d[k] = xx[i_d]
         cache_q[k], cache_J[k] = q, Jq
         slot[0] = (k + 1) % nc
 
@@ -190,7 +227,7 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
                     # solver's Newton iteration fail, so it retries with a smaller step (as a
                     # recoverable error makes CVODE do); remembered for a final failure
                     last_domain_error[0] = str(e)
-                    return np.full(N_STATES, np.nan)
+                    return np.full(n_states, np.nan)
                 remember(xx, q, Jq)
                 return dx
 
@@ -206,7 +243,7 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
                     kw["newton_rate"] = rate_next
             solver = Solver(f, t, x, t_end, rtol=rtol, atol=atol, **kw)
             last_domain_error = [None]
-            hit = _integrate_segment(params, solver, m_seg, last_domain_error)
+            hit = _integrate_segment(params, solver, m_seg, last_domain_error, mf)
             if hit is not None and hit[0] == "domain":           # s. 11: stop with the reason
                 _, t_stop, x_stop, reason = hit
                 break
@@ -249,12 +286,15 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     return res
 
 
-def _integrate_segment(params, solver, modes, last_domain_error=(None,)):
+def _integrate_segment(params, solver, modes, last_domain_error=(None,), model=None):
     """Step ``solver`` to its t_bound with the discrete state ``modes`` held.  Returns None at
     t_bound; ("event", t_event, x_event) at the first crossing of a mode indicator, with x_event
     on the far side of the root (the crossing indicator strictly negative); ("domain", t, x,
     reason) at the root of z_dom (index 18, s. 11), or at the last successful time when the
-    solver failed on a model that cannot be evaluated (last_domain_error[0] set)."""
+    solver failed on a model that cannot be evaluated (last_domain_error[0] set).  ``model``: a
+    ModelFunctions (default DEFAULT_MODEL)."""
+    mf = DEFAULT_MODEL if model is None else model
+    event_indicators, domain_reason = mf.event_indicators, mf.domain_reason
     G_old = _G(event_indicators(params, solver.y, modes=modes))
     if np.any(G_old < 0.0):
         raise RuntimeError("segment starts with a violated event indicator")     # see module doc

@@ -19,9 +19,10 @@ def valve_model(params):
     return vm
 
 
-def check_params(params):
+def check_params(params, warn_mean=True):
     """The checks of s. 8 at fmi2ExitInitializationMode (ValueError naming the parameter), and
-    the 1 % warning of s. 8.4 when p_m is not the mean of p_s and p_atm.
+    the 1 % warning of s. 8.4 when p_m is not the mean of p_s and p_atm (``warn_mean=False``:
+    not given, as in the two-chamber model, s. 8.5, where p_m is only the initial mean).
 
     p_atm > 0 is checked for both valve models (z_dom, s. 7.3, divides by it); the others only
     for valveModel = 2, the only one that uses them."""
@@ -47,7 +48,7 @@ def check_params(params):
     if not p_atm < p_m < p_s:
         raise ValueError(f"p_m = {p_m!r} Pa must lie in (p_atm, p_s) = ({p_atm!r}, {p_s!r}) Pa")
     mean = 0.5 * (p_s + p_atm)
-    if abs(p_m - mean) > 0.01 * mean:
+    if warn_mean and abs(p_m - mean) > 0.01 * mean:
         warnings.warn(f"p_m = {p_m:.6g} Pa differs from (p_s + p_atm)/2 = {mean:.6g} Pa by more "
                       "than 1 %: a saturated valve drives a chamber beyond p_s or below p_atm "
                       "(docs/model.md 8.4)", RuntimeWarning, stacklevel=2)

@@ -587,7 +587,7 @@ def test_simulate_valve_step_and_tolerance_convergence(P0):
 # the reference's modules bottom-up: each may import only modules before it (issue 19: no circle,
 # no import hidden inside a function to get round one)
 REFERENCE_LAYERS = ["params", "solvers", "paper", "kinematics", "dynamics", "valve", "legs", "hybrid", "model",
-                    "valve_sizing", "simulation", "accuracy", "__init__"]
+                    "valve_sizing", "simulation", "two_chamber", "accuracy", "__init__"]
 
 
 def test_reference_modules_import_only_those_below_them():

@@ -46,6 +46,9 @@ GROUPS = {
                    "random:csplant:2:100", "random:csplant:2:250", "random:csplant:1:250"],
     # commands changing every 1 ms through Model Exchange: fmpy.simulate_fmu and the Plant driver
     "me-1khz": ["random:fmpy-me:2", "bang:plant:2", "sweep:plant:1", "diverge:plant:2", "random:plant:1:250"],
+    # the diverging PID with payloads of 25, 50 and 200 kg (issue 20): the default FMU ends at the
+    # dynamic overload of its fixed mean pressure (docs/model.md 8.4), the two-chamber one later
+    "cs-diverge-payload": ["diverge:csplant:2:75", "diverge:csplant:2:100", "diverge:csplant:2:250"],
 }
 
 
@@ -70,9 +73,17 @@ def _run(cases, timeout, plant="default"):
 # dynamic overload of its fixed mean pressure (docs/model.md 8.4). The two-chamber FMU carries those
 # past the overload; the runs that then walk the platform to the edge of its workspace (joints
 # beyond their limits, no joint stops in the model) end there, at the kinematic reason.
+PRESSURE = "chamber pressure p_"                      # the domain end at p_floor (model.md 11)
+KINEMATIC = "forward kinematics did not converge"    # the edge of the workspace
 ENDS = {
-    "default": {"diverge:csplant:1": "chamber pressure p_", "wrench:csplant:1": "chamber pressure p_"},
-    "two": {},
+    "default": {"diverge:csplant:1": PRESSURE, "diverge:csplant:2": PRESSURE, "wrench:csplant:1": PRESSURE,
+                "wrench:fmpy-cs:2": KINEMATIC, "diverge:csplant:2:75": PRESSURE,
+                "diverge:csplant:2:100": PRESSURE, "diverge:csplant:2:250": PRESSURE},
+    # the same runs past the overload, to the workspace's edge (wrench:csplant:1: the step collapses
+    # there, 1.7e-21 s, with the pistons on their stops and a chamber at 16.6 bar: issue 20, open)
+    "two": {"diverge:csplant:1": KINEMATIC, "diverge:csplant:2": KINEMATIC, "wrench:fmpy-cs:2": KINEMATIC,
+            "wrench:csplant:1": "integration failed at", "diverge:csplant:2:75": KINEMATIC,
+            "diverge:csplant:2:100": KINEMATIC, "diverge:csplant:2:250": KINEMATIC},
 }
 
 

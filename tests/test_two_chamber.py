@@ -45,8 +45,9 @@ def test_the_user_sees_the_same_variables(mds):
         w = by_name[v.name]
         for attr in ("valueReference", "type", "unit", "start", "causality", "variability", "initial",
                      "description", "min", "max", "nominal"):
-            if attr == "description" and v.name.startswith("leg[") and v.name.split(".")[1] in ("p_p", "p_n"):
-                continue   # says "a continuous state" there
+            if attr == "description" and (v.name == "p_m" or v.name.startswith("leg[") and
+                                          v.name.split(".")[1] in ("p_p", "p_n")):
+                continue   # says "a continuous state", "initial mean" there
             if attr == "nominal" and v.name.startswith("leg[") and v.name.split(".")[1] in ("p_p", "p_n"):
                 assert float(w.nominal) == 1e5
                 continue   # the states' scale

@@ -72,6 +72,9 @@ def convert(src: ET.Element) -> ET.Element:
                                   f"(eq. {53 if c == 'p' else 54})")
             real = sv.find("Real")
             real.set("nominal", "100000.0")   # the states' scale (absolute tolerance, nominals)
+        elif name == "p_m":
+            sv.set("description", "Initial mean chamber pressure: p_p = p_m + p_d/2, p_n = p_m - p_d/2 at "
+                                  "t = 0; afterwards the mean is free (docs/model.md 8.5)")
         new_vars.append(sv)
         new_index[k] = len(new_vars)
         if m and m.group(1) and m.group(3) == "p_d":               # der(p_d) -> der(p_p), der(p_n)
