@@ -160,18 +160,19 @@ def test_derivatives_at_random_states_reduce_to_the_default(fmu_path, two_fmu):
 
 def test_closed_chambers_are_adiabatic_gas_springs(two_fmu):
     """Valves closed (u = 0), smooth friction, a vertical force of -600 N then +900 N on the
-    platform (1 s each) moves the pistons by millimetres: in each chamber p v^gamma1 stays what it
-    was at t = 0 (eqs. 53-54 with no mass flow integrate to exactly that). At cs.rtol = 1e-9 the
-    drift measured is ~1e-9 relative; 2e-7 bounds it with room (the solver's global error grows
-    with the ~1e3 steps of the run), and a model that leaked or mixed the chambers' air (the
-    fixed-mean model: p_n = 2 p_m - p_p) is off by percents."""
+    platform (1 s each) moves the pistons by up to 55 mm: in each chamber p v^gamma1 stays what it
+    was at t = 0 (eqs. 53-54 with no mass flow integrate to exactly that), to the solver's
+    tolerance. Measured: 1.4e-9 relative at cs.rtol = 1e-9, cs.atol = 1e-10 (and 1.9e-7 at the
+    default cs.atol = 1e-6, i.e. 0.1 Pa on the 1e5 Pa nominal: the drift follows the absolute
+    tolerance, not the physics); 2e-8 bounds it with a margin of 14, and a model that leaked or
+    mixed the chambers' air (the fixed-mean model: p_n = 2 p_m - p_p) is off by percents."""
     t = np.round(np.arange(0.0, 2.0 + 5e-4, 1e-3), 12)
     F = np.where(t < 1.0, -600.0, 900.0)
     sig = np.zeros(len(t), dtype=[("time", float), ("F_ext[3]", float)])
     sig["time"], sig["F_ext[3]"] = t, F
     out = [f"leg[{i}].{q}" for i in LEGS for q in ("p_p", "p_n", "x_pos")]
     r = simulate_fmu(str(two_fmu), stop_time=2.0, input=sig, output=out, output_interval=1e-3,
-                     start_values={"frictionModel": 1, "cs.rtol": 1e-9})
+                     start_values={"frictionModel": 1, "cs.rtol": 1e-9, "cs.atol": 1e-10})
     md = read_model_description(str(two_fmu))
     P = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
     g, A, L = P["gamma1"], P["A_pn"], P["d_max"] - P["d_min"]
@@ -181,9 +182,9 @@ def test_closed_chambers_are_adiabatic_gas_springs(two_fmu):
         moved = max(moved, np.ptp(x))
         Sp = r[f"leg[{i}].p_p"] * (P["V_0p"] + A * x) ** g
         Sn = r[f"leg[{i}].p_n"] * (P["V_0n"] + A * (L - x)) ** g
-        assert np.max(np.abs(Sp / Sp[0] - 1)) < 2e-7, i
-        assert np.max(np.abs(Sn / Sn[0] - 1)) < 2e-7, i
-    assert moved > 1e-3   # the disturbance did move the pistons
+        assert np.max(np.abs(Sp / Sp[0] - 1)) < 2e-8, i
+        assert np.max(np.abs(Sn / Sn[0] - 1)) < 2e-8, i
+    assert moved > 1e-2   # the disturbance did move the pistons
 
 
 @pytest.mark.parametrize("sign", [1, -1])
