@@ -24,6 +24,7 @@ from reference import two_chamber as tc
 from stewartpneumatic import simulate_held
 from test_fmu_vs_reference import random_state
 from test_fmu_vs_reference_hybrid import _compare_events, fmu_events
+from test_fmu_vs_reference_valve import _valve_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 TWO_CHAMBER_FMU = ROOT / "dist" / "StewartPneumaticTwoChamber.fmu"
@@ -286,24 +287,12 @@ def _scenario(name):
     'overload' (-8 kN and 300 N m on the platform from 10 ms with the valves closed, 0.15 s:
     the load that ends the default model at 0.0435 s, carried here by the compressed chambers,
     up to 80 bar)."""
-    if name == "saturated step":
-        t = np.round(np.arange(0.0, 0.25 + DT / 2, DT), 12)
-        U = np.zeros((len(t), 12))
-        U[:, 0] = np.where(t >= 0.02, 12.0, 0.0)
-    elif name == "random":
-        t = np.round(np.arange(0.0, 0.15 + DT / 2, DT), 12)
-        U = np.zeros((len(t), 12))
-        vals = np.random.default_rng(8).uniform(-10.0, 10.0, (len(t) // 10 + 1, 6))
-        U[:, :6] = vals[np.arange(len(t)) // 10]
-    elif name == "reversing sine":
-        t = np.round(np.arange(0.0, 0.3 + DT / 2, DT), 12)
-        U = np.zeros((len(t), 12))
-        U[:, 0] = 10.0 * np.sin(2 * np.pi * 4.0 * t)
-    elif name == "overload":
-        t = np.round(np.arange(0.0, 0.15 + DT / 2, DT), 12)
-        U = np.zeros((len(t), 12))
-        U[:, 8] = np.where(t >= 0.01, -8000.0, 0.0)
-        U[:, 9] = np.where(t >= 0.01, 300.0, 0.0)
+    if name != "overload":
+        return _valve_scenario(name)
+    t = np.round(np.arange(0.0, 0.15 + DT / 2, DT), 12)
+    U = np.zeros((len(t), 12))
+    U[:, 8] = np.where(t >= 0.01, -8000.0, 0.0)
+    U[:, 9] = np.where(t >= 0.01, 300.0, 0.0)
     return t, U
 
 
