@@ -162,10 +162,15 @@ def write_sources_and_documentation(z: zipfile.ZipFile, srcs: fmu_sources.Source
     z.write(build_libm.prepared_tree() / "COPYRIGHT", f"documentation/licenses/musl-{build_libm.VERSION}-COPYRIGHT.txt")
 
 
+def generated_dir(identifier: str) -> str:
+    """Where a plant FMU's generated modelDescription and tables are, under the linux64 build."""
+    return "generated" if identifier == MODEL_IDENTIFIER else "generated/two_chamber"
+
+
 def package(binaries: dict, linux_build: Path, out: Path, identifier: str = MODEL_IDENTIFIER) -> None:
     """An FMI 2.0 plant FMU: the default one, or with identifier TWO_CHAMBER the two-chamber one
     (its modelDescription and tables in <build>/generated/two_chamber/)."""
-    generated = "generated" if identifier == MODEL_IDENTIFIER else "generated/two_chamber"
+    generated = generated_dir(identifier)
     srcs = model_sources(linux_build, f"{identifier}.map", generated)
     md = ROOT / "modelDescription" / "modelDescription.xml" if identifier == MODEL_IDENTIFIER \
         else linux_build / generated / "modelDescription.xml"
@@ -191,7 +196,7 @@ def package_fmi3(binaries: dict, linux_build: Path, out: Path, identifier: str =
     """dist/fmi3/StewartPneumatic.fmu (or, with identifier TWO_CHAMBER, the two-chamber one): the
     model unit behind the FMI 3.0 layer (issue 19), the modelDescription generated from the FMI 2.0
     one (tools/fmi3_description.py, at build time)."""
-    generated = "generated" if identifier == MODEL_IDENTIFIER else "generated/two_chamber"
+    generated = generated_dir(identifier)
     srcs = model_sources(linux_build, f"{identifier}3.map", generated)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".fmu.tmp")

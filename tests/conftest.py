@@ -11,6 +11,7 @@ if str(ROOT / "tests") not in sys.path:
     sys.path.insert(0, str(ROOT / "tests"))
 
 FMU = ROOT / "dist" / "StewartPneumatic.fmu"
+TWO_CHAMBER_FMU = ROOT / "dist" / "StewartPneumaticTwoChamber.fmu"
 
 
 @pytest.fixture(autouse=True)
@@ -29,6 +30,15 @@ def fmu_path() -> Path:
     if not FMU.exists():
         subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True)
     return FMU
+
+
+@pytest.fixture(scope="session")
+def two_chamber_fmu(fmu_path) -> Path:
+    """dist/StewartPneumaticTwoChamber.fmu (docs/model.md 8.5), which build_fmu.py makes next to
+    the default FMU (built here if missing, like fmu_path)."""
+    if not TWO_CHAMBER_FMU.exists():
+        subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True)
+    return TWO_CHAMBER_FMU
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,6 @@ each difference is justified where it is set.  Runtime on the 2-core machine (lo
 2 min, nearly all of it in the reference's eight trajectories."""
 import ctypes
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,10 +23,8 @@ from reference import two_chamber as tc
 from stewartpneumatic import simulate_held
 from test_fmu_vs_reference import random_state
 from test_fmu_vs_reference_hybrid import _compare_events, fmu_events
-from test_fmu_vs_reference_valve import _valve_scenario
+from test_fmu_vs_reference_valve import _valve_scenario, random_inputs
 
-ROOT = Path(__file__).resolve().parents[1]
-TWO_CHAMBER_FMU = ROOT / "dist" / "StewartPneumaticTwoChamber.fmu"
 SMOOTH = {"frictionModel": 1}
 RNG_SEED = 20261221
 PP, PN, XP, XD, D, DD = range(6)
@@ -37,16 +34,6 @@ POSE_OUT = [f"pose.{n}" for n in ("x", "y", "z", "alpha", "beta", "gamma")]
 OTHER_OUT = (POSE_OUT + [f"vel[{k}]" for k in (1, 2, 3)] + [f"omega[{k}]" for k in (1, 2, 3)]
              + [f"leg[{i}].{n}" for i in range(1, 7)
                 for n in ("d", "F", "p_p", "p_n", "p_d", "theta_A", "theta_B", "F_fr")])
-
-
-@pytest.fixture(scope="session")
-def two_chamber_fmu() -> Path:
-    """dist/StewartPneumaticTwoChamber.fmu as build_fmu.py makes it: a missing file is a
-    failure (the build makes it), not a skip."""
-    if not TWO_CHAMBER_FMU.exists():
-        pytest.fail(f"{TWO_CHAMBER_FMU} does not exist: build it first (python build_fmu.py); "
-                    "build_fmu.py makes the two-chamber FMU next to dist/StewartPneumatic.fmu")
-    return TWO_CHAMBER_FMU
 
 
 @pytest.fixture(scope="module")
@@ -167,11 +154,7 @@ def test_derivatives_flows_and_outputs_match_reference(smooth_inst):
     worst = np.zeros(6)
     for n in range(300):
         x = random_state36(rng, P)
-        u = rng.uniform(-12, 12, 6)
-        u[rng.integers(0, 6)] = 0.0
-        if n % 3 == 0:
-            u[rng.integers(0, 6)] = 1e-9 * rng.choice([-1, 1])
-        F_ext, M_ext = rng.uniform(-100, 100, 3), rng.uniform(-20, 20, 3)
+        u, F_ext, M_ext = random_inputs(rng, n)
         inst.set_named(dict(zip(INPUT_NAMES, [*u, *F_ext, *M_ext])))
         inst.set_states(x)
         a = inst.derivatives().reshape(6, 6)

@@ -23,6 +23,16 @@ OTHER_OUT = ([f"pose.{n}" for n in ("x", "y", "z", "alpha", "beta", "gamma")]
              + [f"leg[{i}].{n}" for i in range(1, 7) for n in ("d", "F", "p_p", "p_n")])
 
 
+def random_inputs(rng, n):
+    """Valve commands beyond saturation (+-12 V) with one valve closed and, every third draw n,
+    one just open (+-1e-9 V: the orifice law at a vanishing opening); a random wrench."""
+    u = rng.uniform(-12, 12, 6)
+    u[rng.integers(0, 6)] = 0.0
+    if n % 3 == 0:
+        u[rng.integers(0, 6)] = 1e-9 * rng.choice([-1, 1])
+    return u, rng.uniform(-100, 100, 3), rng.uniform(-20, 20, 3)
+
+
 def _pressure_draws(rng, P):
     """p_d per leg: mostly random within +-7.5e5 Pa (chambers from 2.5e4 to 7.75e5 Pa: reverse
     flow into the supply above p_s, air drawn in below p_atm), some on the region boundaries of
@@ -69,11 +79,7 @@ def test_derivatives_and_flows_match_reference(inst):
     for n in range(300):
         _, x = random_state(rng)
         x[0::5] = _pressure_draws(rng, P)
-        u = rng.uniform(-12, 12, 6)
-        u[rng.integers(0, 6)] = 0.0
-        if n % 3 == 0:
-            u[rng.integers(0, 6)] = 1e-9 * rng.choice([-1, 1])
-        F_ext, M_ext = rng.uniform(-100, 100, 3), rng.uniform(-20, 20, 3)
+        u, F_ext, M_ext = random_inputs(rng, n)
         inst.set_named(dict(zip(INPUT_NAMES, [*u, *F_ext, *M_ext])))
         inst.set_states(x)
         a = inst.derivatives().reshape(6, 5)

@@ -2,9 +2,6 @@
 default one: the same variables for the user, the invariants of its physics (issue 20), its FMU
 state kept apart from the default FMU's. Its derivatives and trajectories against the independent
 Python reference: tests/test_fmu_vs_reference_two_chamber.py."""
-import ctypes
-import subprocess
-import sys
 import zipfile
 
 import numpy as np
@@ -12,24 +9,14 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-from conftest import ROOT
 from harness import INPUT_NAMES, CSInstance, Instance
 
-TWO = ROOT / "dist" / "StewartPneumaticTwoChamber.fmu"
 LEGS = range(1, 7)
 
 
-@pytest.fixture(scope="session")
-def two_fmu(fmu_path):
-    """Built with the default FMU by build_fmu.py (fmu_path builds both if missing)."""
-    if not TWO.exists():
-        subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True)
-    return TWO
-
-
 @pytest.fixture(scope="module")
-def mds(fmu_path, two_fmu):
-    return read_model_description(str(fmu_path)), read_model_description(str(two_fmu))
+def mds(fmu_path, two_chamber_fmu):
+    return read_model_description(str(fmu_path)), read_model_description(str(two_chamber_fmu))
 
 
 def test_the_user_sees_the_same_variables(mds):
@@ -63,13 +50,13 @@ def test_the_user_sees_the_same_variables(mds):
     assert two.defaultExperiment.stopTime == one.defaultExperiment.stopTime
 
 
-def test_fmpy_validation_is_clean(two_fmu):
+def test_fmpy_validation_is_clean(two_chamber_fmu):
     from fmpy.validation import validate_fmu
-    assert validate_fmu(str(two_fmu)) == []
+    assert validate_fmu(str(two_chamber_fmu)) == []
 
 
-def test_archive_holds_both_platforms_and_sources(two_fmu):
-    with zipfile.ZipFile(two_fmu) as z:
+def test_archive_holds_both_platforms_and_sources(two_chamber_fmu):
+    with zipfile.ZipFile(two_chamber_fmu) as z:
         names = set(z.namelist())
     assert {"binaries/linux64/StewartPneumaticTwoChamber.so", "sources/chamber_two.c",
             "sources/chamber_layout.h", "sources/model_vars.h"} <= names
@@ -78,8 +65,8 @@ def test_archive_holds_both_platforms_and_sources(two_fmu):
         assert "binaries/win64/StewartPneumaticTwoChamber.dll" in names
 
 
-def _pair(fmu_path, two_fmu, inputs=None, friction=1, valve=2):
-    a, b = Instance(fmu_path, "one"), Instance(two_fmu, "two")
+def _pair(fmu_path, two_chamber_fmu, inputs=None, friction=1, valve=2):
+    a, b = Instance(fmu_path, "one"), Instance(two_chamber_fmu, "two")
     for inst in (a, b):
         inst.fmu.setInteger([inst.vr["frictionModel"], inst.vr["valveModel"]], [friction, valve])
         inst.initialize(inputs=inputs)
@@ -93,7 +80,7 @@ def _split(x36):
 
 
 @pytest.mark.parametrize("valve", [1, 2])
-def test_initial_derivatives_equal_the_default_fmus(fmu_path, two_fmu, valve):
+def test_initial_derivatives_equal_the_default_fmus(fmu_path, two_chamber_fmu, valve):
     """At t = 0 both FMUs are in the same state (p_p + p_n = 2 p_m): the shared states' values and
     derivatives are the default FMU's, and der(p_p) - der(p_n) is its der(p_d), under valve
     commands of both signs and a wrench (so the derivatives are not all zero). The pressures'
@@ -103,7 +90,7 @@ def test_initial_derivatives_equal_the_default_fmus(fmu_path, two_fmu, valve):
     default's p_d to a few ulp of the chamber pressures (~1e-10 Pa): that moves x_pos_ddot by
     A_pn 1e-10 Pa / M_p ~ 1e-13 m/s^2 (measured 2.8e-14), so 1e-11 absolute; the rest is exact."""
     inputs = dict(zip(INPUT_NAMES, [3.0, -2.0, 10.0, -10.0, 0.5, 0.0, 40.0, -30.0, -200.0, 5.0, -8.0, 2.0]))
-    a, b = _pair(fmu_path, two_fmu, inputs=inputs, valve=valve)
+    a, b = _pair(fmu_path, two_chamber_fmu, inputs=inputs, valve=valve)
     try:
         xa, xb = a.states(), b.states()
         p_p, p_n, xb30 = _split(xb)
@@ -125,13 +112,13 @@ def test_initial_derivatives_equal_the_default_fmus(fmu_path, two_fmu, valve):
         b.free()
 
 
-def test_derivatives_at_random_states_reduce_to_the_default(fmu_path, two_fmu):
+def test_derivatives_at_random_states_reduce_to_the_default(fmu_path, two_chamber_fmu):
     """At 50 random states with p_p + p_n = 2 p_m (the default model's manifold), moving pistons and
     random commands, the mechanical derivatives are the default FMU's and der(p_p) - der(p_n) its
     der(p_d): the two models differ only off that manifold. Bound as above (1e-12 of the largest
     |der(p_d)|, here with the piston-velocity terms of ~1e8 Pa/s); mechanical ones: a different
     p_d by rounding (p_p - p_n vs p_d, ~1e-11 Pa) moves the piston force by ~1e-14 N: 1e-12 rel."""
-    a, b = _pair(fmu_path, two_fmu)
+    a, b = _pair(fmu_path, two_chamber_fmu)
     rng = np.random.default_rng(20)
     P = {v.name: float(v.start) for v in a.md.modelVariables if v.causality == "parameter"}
     try:
@@ -158,7 +145,7 @@ def test_derivatives_at_random_states_reduce_to_the_default(fmu_path, two_fmu):
         b.free()
 
 
-def test_closed_chambers_are_adiabatic_gas_springs(two_fmu):
+def test_closed_chambers_are_adiabatic_gas_springs(two_chamber_fmu):
     """Valves closed (u = 0), smooth friction, a vertical force of -600 N then +900 N on the
     platform (1 s each) moves the pistons by up to 55 mm: in each chamber p v^gamma1 stays what it
     was at t = 0 (eqs. 53-54 with no mass flow integrate to exactly that), to the solver's
@@ -171,9 +158,9 @@ def test_closed_chambers_are_adiabatic_gas_springs(two_fmu):
     sig = np.zeros(len(t), dtype=[("time", float), ("F_ext[3]", float)])
     sig["time"], sig["F_ext[3]"] = t, F
     out = [f"leg[{i}].{q}" for i in LEGS for q in ("p_p", "p_n", "x_pos")]
-    r = simulate_fmu(str(two_fmu), stop_time=2.0, input=sig, output=out, output_interval=1e-3,
+    r = simulate_fmu(str(two_chamber_fmu), stop_time=2.0, input=sig, output=out, output_interval=1e-3,
                      start_values={"frictionModel": 1, "cs.rtol": 1e-9, "cs.atol": 1e-10})
-    md = read_model_description(str(two_fmu))
+    md = read_model_description(str(two_chamber_fmu))
     P = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
     g, A, L = P["gamma1"], P["A_pn"], P["d_max"] - P["d_min"]
     moved = 0.0
@@ -188,14 +175,14 @@ def test_closed_chambers_are_adiabatic_gas_springs(two_fmu):
 
 
 @pytest.mark.parametrize("sign", [1, -1])
-def test_saturated_valves_settle_at_supply_and_exhaust(two_fmu, sign):
+def test_saturated_valves_settle_at_supply_and_exhaust(two_chamber_fmu, sign):
     """All valves at +-u_max for 5 s (valveModel 2, plain simulate_fmu, default arguments): each
     chamber settles at its source pressure, p_s or p_atm, within 0.2 % (the valve's laminar region
     holds the last of the drop, as for the default FMU in tests/test_survival.py), whatever the
     mean: (p_s + p_atm)/2 here, but no longer held."""
     sig = np.array([(0.0, *[sign * 10.0] * 6)], dtype=[("time", float)] + [(f"u[{i}]", float) for i in LEGS])
     out = [f"leg[{i}].{c}" for i in LEGS for c in ("p_p", "p_n")]
-    r = simulate_fmu(str(two_fmu), stop_time=5.0, input=sig, output=out)
+    r = simulate_fmu(str(two_chamber_fmu), stop_time=5.0, input=sig, output=out)
     assert r["time"][-1] == pytest.approx(5.0)
     hi = [r[f"leg[{i}].{'p_p' if sign > 0 else 'p_n'}"][-1] for i in LEGS]
     lo = [r[f"leg[{i}].{'p_n' if sign > 0 else 'p_p'}"][-1] for i in LEGS]
@@ -210,10 +197,10 @@ def _serialize(inst):
     return buf
 
 
-def test_fmu_states_are_kept_apart(fmu_path, two_fmu):
+def test_fmu_states_are_kept_apart(fmu_path, two_chamber_fmu):
     """A serialized state of one plant FMU is refused by the other with a message naming both; a
     state of the two-chamber FMU restores it bit for bit (36 states, a later trajectory equal)."""
-    a, b = CSInstance(fmu_path, "one"), CSInstance(two_fmu, "two")
+    a, b = CSInstance(fmu_path, "one"), CSInstance(two_chamber_fmu, "two")
     try:
         for inst in (a, b):
             inst.initialize()
@@ -240,11 +227,11 @@ def test_fmu_states_are_kept_apart(fmu_path, two_fmu):
         b.free()
 
 
-def test_directional_derivatives_match_difference_quotients(two_fmu):
+def test_directional_derivatives_match_difference_quotients(two_chamber_fmu):
     """fmi2GetDirectionalDerivative of the two-chamber FMU along each chamber pressure and input:
     the columns of der(p_p), der(p_n) agree with one-sided difference quotients of fmi2GetDerivatives
     to 1e-5 relative (the quotients' own truncation error at a 1 Pa step on ~1e5 Pa states)."""
-    b = Instance(two_fmu, "two")
+    b = Instance(two_chamber_fmu, "two")
     try:
         b.fmu.setInteger([b.vr["frictionModel"]], [1])
         b.initialize(inputs={"u[1]": 2.0, "u[2]": -3.0})
