@@ -364,8 +364,9 @@ class LinearModel:
         frequency); damped_hz = |Im| / 2 pi; zeta = -Re / |lambda| (nan for a zero eigenvalue);
         tau_s = 1/|Re| for a real one; pair; kind (KIND_TEXT); participation (per state field of
         the layout, state_fields -- p_d/x_pos/x_pos_dot/d/d_dot, or p_p/p_n/... for the
-        two-chamber FMU: summed participation factors |w_k v_k| of the mode, which do not depend
-        on the units or scaling of the states, summing to 1); dominant (the fields with
+        two-chamber FMU: participation factors |w_k v_k| of the mode, for a repeated eigenvalue
+        |diag(V_c W_c)| of its spectral projector, which does not depend on the eigenvector basis
+        the eigen-solver picks; independent of the units or scaling of the states; summing to 1); dominant (the fields with
         >= 15 %); cluster (index of the group of repeated eigenvalues it belongs to; symmetric
         modes come in pairs); shape (rigid-body modes: the pose components of the mode's
         cluster, from d(pose)/d(leg lengths) applied to the leg-length part of the
@@ -420,7 +421,10 @@ class LinearModel:
             pair = (not is_zero) and abs(lam_c.imag) > 1e-9 * abs(lam_c)
             if pair and lam_c.imag < 0:
                 continue
-            pf = fields_of(part[:, idx].sum(axis=1))
+            # a repeated eigenvalue: the diagonal of its spectral projector V_c W_c, which is the
+            # eigenspace's alone (the sum of |w_k v_k| over the members would depend on the basis
+            # the eigen-solver picks, issue 27); one eigenvalue: |w_k v_k| itself
+            pf = fields_of(np.abs(np.sum(V[:, idx] * W[idx, :].T, axis=1)) if len(idx) > 1 else part[:, idx[0]])
             dominant = dominant_of(pf)
             pf_kind = {}
             if is_zero:
@@ -511,24 +515,33 @@ class LinearModel:
         return "piston"
 
     def _shape(self, Vc):
-        """Pose components of a cluster of rigid-body modes (rotations weighted by r_B)."""
+        """Pose components of a cluster of rigid-body modes (rotations weighted by r_B): the
+        diagonal of the orthogonal projector onto the cluster's pose subspace, the span of
+        d(pose)/d(leg lengths) applied to the leg-length part of its eigenvectors. A repeated
+        eigenvalue (the symmetric pairs) has an eigenspace but no preferred basis, and LAPACK's
+        basis differs between machines; the projector is the subspace's alone (issue 27: the
+        earlier sum of each eigenvector's normalised weights was not, and labelled one double mode
+        'y+x+roll' on one machine and 'y+x+roll+pitch' on another). For one eigenvector it is the
+        same |q|^2/|q|^2 as before. Labels: the components whose weight's square root is at least
+        0.1 of the largest, by weight, equal weights (to 1e-6: a symmetric pair weighs x and y,
+        pitch and roll alike, equal but for rounding) in the order x, y, z, yaw, pitch, roll."""
         fields = self.state_fields
         if self.P_pose_d is None or not fields or "d" not in fields:
             return ""
         nf, jd = len(fields), fields.index("d")
         r = float(self.parameters.get("r_B", 0.3))
-        w = np.zeros(6)
-        for k in range(Vc.shape[1]):
-            q = self.P_pose_d @ Vc[:, k].reshape(N_LEGS, nf)[:, jd]
-            q = np.abs(q) * np.array([1, 1, 1, r, r, r])
-            if q.max() > 0:
-                w += (q / np.linalg.norm(q)) ** 2
-        if w.max() == 0:
+        scale = np.array([1, 1, 1, r, r, r])
+        Q = np.column_stack([scale * (self.P_pose_d @ Vc[:, k].reshape(N_LEGS, nf)[:, jd])
+                             for k in range(Vc.shape[1])])
+        if not np.any(Q):
             return ""
+        U, s, _ = np.linalg.svd(Q, full_matrices=False)
+        rank = int(np.sum(s > 1e-8 * s[0]))
+        w = np.sum(np.abs(U[:, :rank]) ** 2, axis=1)   # diag of U U^H, the projector
         labels = ("x", "y", "z", "yaw", "pitch", "roll")
-        order = np.argsort(-w)
-        amp = np.sqrt(w)
-        return "+".join(labels[k] for k in order if amp[k] >= 0.1 * amp[order[0]])
+        amp = np.sqrt(w) / np.sqrt(w.max())
+        order = sorted(range(6), key=lambda k: (-round(float(amp[k]), 6), k))
+        return "+".join(labels[k] for k in order if amp[k] >= 0.1)
 
     def modes_table(self, fmt="text"):
         """The modal table (fmt 'text', 'markdown' or 'rows'): one line per group of repeated

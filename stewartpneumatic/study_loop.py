@@ -40,9 +40,6 @@ SHARED = (["r_A", "r_B", "theta_A", "theta_B", "d_min", "d_max", "u_max"],
           [f"pose0.{n}" for n in POSE_NAMES])
 EXTRA = [f"leg[{i}].{q}" for q in ("p_p", "p_n", "x_pos", "F_fr") for i in range(1, N_LEGS + 1)] + ["mdot_supply"]
 BOOLS = [f"leg[{i}].stuck" for i in range(1, N_LEGS + 1)]
-# what fmu-manipulation-toolbox's runtime reports at every instantiation (with statuses warning
-# and error although nothing failed): not the run's messages
-_RUNTIME_SETUP = ("FMUContainer '", "Solver configure", "Container use ")
 _DELAYED = [f"u[{i}]" for i in range(1, N_LEGS + 1)] + [f"d_ref[{i}]" for i in range(1, N_LEGS + 1)]
 
 
@@ -100,9 +97,9 @@ class StudyLoop:
         self._messages = []
 
         def log(env, instance, status, category, message):
-            text = message.decode(errors="replace")
-            if not text.startswith(_RUNTIME_SETUP):   # the container runtime's own set-up report
-                self._messages.append((int(status), category.decode(errors="replace"), text))
+            # (the container runtime's set-up lines are debug messages, tools/build_container_runtime.py,
+            # and instances are made with logging off: what comes is the run's)
+            self._messages.append((int(status), category.decode(errors="replace"), message.decode(errors="replace")))
         self._logger = fmi2CallbackLoggerTYPE(log)
         self._kept = []      # every callbacks structure an instance was given, alive with this object
 

@@ -152,9 +152,10 @@ def test_fmu_messages_come_through_libcosims_log(system_built):
 def test_container_in_libcosim_equals_fmpy(system_built):
     """The closed loop as one FMU (the reference inside, no input driven): bit for bit what fmpy
     gives; FMI Library parses its modelDescription without an error (no explicit 'time' variable,
-    tools/build_system.py). What is left in the log is the container runtime's own set-up
-    (fmu-manipulation-toolbox 2.0's, built by tools/build_container_runtime.py, reported through
-    the logger with statuses warning/error at instantiation, printed by fmpy too)."""
+    tools/build_system.py). Nothing is left in the log: the container runtime's own set-up
+    (fmu-manipulation-toolbox 2.0's, built by tools/build_container_runtime.py) comes as debug
+    messages, which libcosim does not ask for (it reported two warnings and an error before
+    issue 27)."""
     T = 1.0
     n = int(round(T / H))
     with cosim.capture_log() as log:
@@ -163,10 +164,7 @@ def test_container_in_libcosim_equals_fmpy(system_built):
     for c in ["time"] + S.OUTPUTS:
         np.testing.assert_array_equal(lc[c], fm[c], err_msg=c)
     assert not [m for _, m in messages(log) if "FMI2XML" in m], list(log)
-    assert messages(log) == [("warning", "[FMI status=warning, category=Error] FMUContainer 'V2.0+StewartPneumatic'"),
-                             ("error", "[FMI status=error, category=Error] Solver configure...."),
-                             ("warning", "[FMI status=warning, category=Error] Container use PARALLEL mode with "
-                                         "MONO thread.")], list(log)
+    assert messages(log) == [], list(log)
 
 
 # --------------------------------------------------------------------------- the SSP

@@ -286,17 +286,57 @@ def test_modal_table_of_the_reference_configuration(lin):
     rb = [(r["freq_hz"], r["zeta"], r["count"], r["shape"]) for r in kinds["rigid-air"]]
     # measured: sway/tilt 1.560 Hz (zeta 0.033, x2), yaw 2.565 (0.050), heave 4.267 (0.078),
     # tilt 4.510 (0.083, x2) -- the figures the PID's Gains docstring quotes
-    expect = [(1.560, 0.0326, 2, "x"), (2.565, 0.0505, 1, "yaw"), (4.267, 0.0780, 1, "z"),
-              (4.510, 0.0828, 2, "roll")]
+    # shapes: the projector weights of each mode's eigenspace (linear.py _shape), so the labels of
+    # the double modes are the same whatever basis LAPACK returns (test below); measured weights
+    # (square roots, of the largest) x, y 1, pitch, roll 0.160 for the 1.56 Hz pair and x, y
+    # 0.071 for the 4.51 Hz one, clear of the 0.1 cut
+    expect = [(1.560, 0.0326, 2, "x+y+pitch+roll"), (2.565, 0.0505, 1, "yaw"), (4.267, 0.0780, 1, "z"),
+              (4.510, 0.0828, 2, "pitch+roll")]
     for (f, z, c, s), (fe, ze, ce, se) in zip(rb, expect):
         assert f == pytest.approx(fe, abs=2e-3) and z == pytest.approx(ze, abs=1e-3) and c == ce
-        assert se in s
-    assert rb[2][3] == "z" and rb[1][3] == "yaw"
+        assert s == se
     piston = [r["freq_hz"] for r in kinds["piston"]]
     assert 226 < min(piston) and max(piston) < 238
     assert all(0.72 < r["zeta"] < 0.76 for r in kinds["piston"])
     text = lin.modes_table()
     assert "rigid-body mode on the air springs" in text and "valve integrator" in text
+
+
+@pytest.mark.parametrize("which", ["slip", "stuck"])
+def test_modal_table_does_not_depend_on_the_eigenvector_basis(lin, lin_stuck, which, monkeypatch):
+    """Issue 27: a repeated eigenvalue (the symmetric pairs, the zero modes) has an eigenspace but
+    no preferred basis, and which one LAPACK returns differs between machines. The modal table
+    describes each group by its eigenspace alone (shape: the projector onto its pose subspace;
+    participation: the diagonal of its spectral projector), so mixing the eigenvectors of every
+    repeated eigenvalue by a random invertible matrix must leave the table as it is: the same
+    kinds, counts, shapes and dominant states, and the participations to 1e-9 (measured
+    differences ~1e-13: rounding of the mixed bases' inverses; the degenerate pairs are
+    separated by ~1e-12 relative, so each cluster is one eigenspace to that accuracy)."""
+    from stewartpneumatic import linear
+    model = lin if which == "slip" else lin_stuck
+    before = model.modes_table("rows")
+    real_eig = np.linalg.eig
+    rng = np.random.default_rng(27)
+    mixed = []
+
+    def eig_in_another_basis(A):
+        lam, V = real_eig(A)
+        V = V.copy()
+        for c in linear._clusters(lam):
+            if len(c) > 1:
+                M = rng.normal(size=(len(c), len(c))) + 1j * rng.normal(size=(len(c), len(c)))
+                V[:, c] = V[:, c] @ (M + 3 * np.eye(len(c)))   # well conditioned, far from the identity
+                mixed.append(len(c))
+        return lam, V
+
+    monkeypatch.setattr(np.linalg, "eig", eig_in_another_basis)
+    after = model.modes_table("rows")
+    assert mixed and max(mixed) >= 2
+    assert len(before) == len(after)
+    for a, b in zip(before, after):
+        assert (a["kind"], a["count"], a["shape"], a["dominant"]) == (b["kind"], b["count"], b["shape"], b["dominant"])
+        for f in a["participation"]:
+            assert b["participation"][f] == pytest.approx(a["participation"][f], abs=1e-9), (a["kind"], f)
 
 
 def test_stuck_and_smooth_linearisations(lin_stuck, fmu_path):

@@ -258,7 +258,9 @@ def test_modal_table_of_the_two_chamber_model(lin5, lin6):
     """The kinds take p_p and p_n together as the pressure part: the table is the default's
     (same frequencies, damping, shapes; 'p_p+p_n' where the default says 'p_d', with the same
     participation: measured 0.268 vs 0.268 for the 1.56 Hz modes) plus six 'mean chamber
-    pressure' zero modes."""
+    pressure' zero modes. Shapes and participations describe each group of repeated eigenvalues
+    by its eigenspace, not by the eigenvector basis LAPACK picks for it (issue 27; test_linearization.py
+    test_modal_table_does_not_depend_on_the_eigenvector_basis), so they compare exactly here."""
     def count(rows, kind):
         return sum(r["count"] * (2 if r["pair"] else 1) for r in rows if r["kind"] == kind)
 
@@ -273,10 +275,13 @@ def test_modal_table_of_the_two_chamber_model(lin5, lin6):
         assert (a["kind"], a["count"], a["shape"]) == (b["kind"], b["count"], b["shape"])
         assert b["freq_hz"] == pytest.approx(a["freq_hz"], rel=1e-8)     # as the spectrum test
         assert b["zeta"] == pytest.approx(a["zeta"], rel=1e-6)
-        # summed |w_k v_k| over a degenerate pair depends on the eigenvector basis numpy picks:
-        # measured 5.3e-6 for the double modes, 1e-12 for the simple ones; bound 1e-4
+        # the two Jacobians agree to their difference quotients' rounding (~1e-10 of a row): the
+        # participations measured 5.4e-12 apart at most (double and simple modes alike, now that
+        # a double mode's is its spectral projector's); bound 1e-9
         pa, pb = a["participation"], b["participation"]
-        assert pb["p_p"] + pb["p_n"] == pytest.approx(pa["p_d"], abs=1e-4)
+        assert pb["p_p"] + pb["p_n"] == pytest.approx(pa["p_d"], abs=1e-9)
+        for f in ("x_pos", "x_pos_dot", "d", "d_dot"):
+            assert pb[f] == pytest.approx(pa[f], abs=1e-9)
         if a["kind"] == "rigid-air":
             assert b["dominant"] == ["p_p+p_n" if f == "p_d" else f for f in a["dominant"]]
     mean = [r for r in r6 if r["kind"] == "mean-pressure"][0]

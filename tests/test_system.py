@@ -633,18 +633,27 @@ def test_container_ends_cleanly_where_the_plant_does(system_built, capfd):
 
 
 # --------------------------------------------------------------------------- the two-chamber plant
-def test_system_built_around_the_two_chamber_plant(tmp_path, two_chamber_fmu):
+def test_system_built_around_the_two_chamber_plant(tmp_path, two_chamber_fmu, capfd):
     """tools/build_system.py --plant two: the controller, the SSP and the container around the
     two-chamber FMU (docs/model.md 8.5) in a directory of their own. The SSP holds that plant, and
     fmpy's simulate_ssp runs it, and fmpy's simulate_fmu the container (0.2 s: the pistons leave
     their stick phase, so the two plants differ), like the Python loop with the same two FMUs:
     within 2 E, E the plant integrator's
     global error as in test_three_masters_give_the_same_trajectory (measured: 8e-15 m, E 6.4e-9 m),
-    and far from the same loop on the default plant (measured 2.8e-5 m)."""
+    and far from the same loop on the default plant (measured 2.8e-5 m). The build prints no ERROR
+    or WARNING (issue 27): fmucontainer's messages about our planned decisions come as
+    information with the reason (tools/build_system.py PLANNED_CONTAINER_MESSAGES), and nothing
+    asks it for what it cannot do (the study container lists its parameters one by one)."""
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssd
     dist = tmp_path / "dist"
+    capfd.readouterr()
     built = build_system.main(["--plant", "two", "--dist", str(dist), "--build-dir", str(tmp_path / "build")])
+    printed = capfd.readouterr()
+    printed = printed.out + printed.err
+    bad = [line for line in printed.splitlines() if re.search(r"\b(ERROR|WARNING)\b|CMake Warning|warning:", line)]
+    assert not bad, bad
+    assert "planned (" in printed          # the planned messages are there, as information
     assert {p.name for p in dist.glob("*.fmu")} | {p.name for p in dist.glob("*.ssp")} == \
         {"StewartController.fmu", "StewartReference.fmu", "StewartClosedLoop.ssp", "StewartClosedLoop.fmu",
          "StewartStudyLoop.fmu"}
@@ -674,3 +683,35 @@ def test_system_built_around_the_two_chamber_plant(tmp_path, two_chamber_fmu):
     c = S.container_loop(T, fmu=built["container"])
     assert S.max_difference(py, c, LEGS) <= 2 * E and S.max_difference(py, c, US) <= 2 * E_u
     assert S.max_difference(py, other, LEGS) > 100 * 2 * E
+
+
+# --------------------------------------------------------------------------- the containers' log
+@pytest.mark.parametrize("name", ["StewartClosedLoop.fmu", "StewartStudyLoop.fmu"])
+def test_containers_log_only_what_is_wrong(system_built, name):
+    """Issue 27: the container runtime (tools/build_container_runtime.py) reported its set-up at
+    every instantiation as two warnings and an error (its version, "Solver configure....",
+    "Container use ... mode"), all in category Error. Now: a normal run with logging off logs
+    nothing; with logging on, every message is status OK in category Info (the set-up lines among
+    them); a run the plant ends (-8 kN) logs the plant's reason and the container's end, each a
+    warning (the plant's at fmi2Discard, the container's at fmi2Warning), in category Warning, and
+    the step returns fmi2Discard; the categories used are declared in the modelDescription."""
+    import json
+    r = subprocess.run([sys.executable, str(ROOT / "tests" / "container_log_probe.py"), str(DIST / name)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    runs = {k.rsplit(":", 1)[1]: v for k, v in json.loads(r.stdout).items()}
+    assert runs["quiet"] == {"status": 0, "log": []}
+    debug = runs["debug"]["log"]
+    assert debug and runs["debug"]["status"] == 0
+    assert {(s, c) for s, c, _ in debug} == {(0, "Info")}, [m for m in debug if m[0] or m[1] != "Info"]
+    texts = [m for _, _, m in debug]
+    for setup in ("FMUContainer 'V2.0+StewartPneumatic'", "Solver configure....", "Container use "):
+        assert any(t.startswith(setup) for t in texts), (setup, texts[:5])
+    over = runs["overload"]
+    assert over["status"] == 2, over                                  # fmi2Discard
+    assert {c for _, c, _ in over["log"]} == {"Warning"}, over["log"]
+    assert {s for s, _, _ in over["log"]} <= {1, 2}
+    assert any("end of the model's domain" in m and s == 2 for s, _, m in over["log"])
+    assert any(m.startswith("Container ends at time=") for _, _, m in over["log"])
+    declared = {c.name for c in read_model_description(str(DIST / name)).logCategories}
+    assert declared == {"Info", "Warning", "Error"}

@@ -228,3 +228,53 @@ def test_dll_exports_only_fmi2_and_imports_only_system_dlls(request, fmu):
     assert imports and set(imports) <= SYSTEM_DLLS, imports
     syms = subprocess.run(["x86_64-w64-mingw32-objdump", "-t", str(dll)], capture_output=True, text=True).stdout
     assert "[  0]" not in syms, "the DLL has a symbol table: not stripped"
+
+
+# --------------------------------------------------------------------------- the container FMU
+CONT_N, CONT_H = 1000, 1e-3
+
+
+@pytest.fixture(scope="module")
+def container(hosts, tmp_path_factory):
+    """dist/StewartClosedLoop.fmu, its runtime for win64 built from fmu-manipulation-toolbox's
+    sources with our fixes (tools/build_container_runtime.py, issue 27) like the linux64 one: 1 s of
+    the closed loop (the reference inside, the wrench 0) on both runtimes and their embedded FMUs'
+    binaries. The container cannot get and set its state (canGetAndSetFMUstate false), so the
+    rollback half of cs_host's case is refused, alike on both."""
+    return run_both(hosts, tmp_path_factory, DIST / "StewartClosedLoop.fmu", "StewartClosedLoop", [({}, {})],
+                    CONT_N, CONT_H)
+
+
+def test_container_win64_equals_linux64(container):
+    """The win64 container (its runtime, the embedded plant, controller and reference DLLs) under
+    Wine runs the closed loop as linux64 does: the same statuses, every output within test_win64.py's
+    1e-9 of its scale (the plant is bit for bit across platforms; the reference's and controller's
+    sin/cos may differ in the last bit, which the closed loop carries on: measured 7.3e-11, printed), and
+    it logs nothing in a normal run but the three refused state calls (fmi2GetFMUstate,
+    fmi2SetFMUstate, fmi2FreeFMUstate: "not implemented", fmi2Error), alike on both (before issue 27
+    the prebuilt win64 runtime also logged its set-up as two warnings and an error)."""
+    lin, win = container["linux"]["status"], container["win"]["status"]
+    assert lin == win
+    st = dict(lin)
+    assert st["made0"] == 0 and st["init0"] == FMI_OK
+    assert [v for x, v in lin if x == "steps0"][0] == FMI_OK          # the first half of the run
+    k_lin, a = series(container["linux"], "y0")
+    k_win, b = series(container["win"], "y0")
+    assert list(k_lin) == list(k_win) and len(k_lin) >= CONT_N // 2
+    assert np.all(np.isfinite(a)) and np.ptp(a, axis=0).max() > 0
+    worst = max_rel(a, b)
+    print(f"container: largest |linux64 - win64| / scale = {worst:.3g}")
+    assert worst <= RTOL
+    logged = [int(container[p]["misc"]["logged"]) for p in ("linux", "win")]
+    assert st["rollback0"] == FMI_ERROR and logged[0] == logged[1] == 3, (lin, logged)
+
+
+def test_container_dll_is_ours(container):
+    """The container's win64 runtime is the one built from the sources with our fixes (its
+    version string says so), imports Windows system DLLs only (imagehlp.dll is one) and no MinGW
+    runtime DLL."""
+    dll = container["dll"]
+    exports, imports, _ = dll_tables(dll)
+    assert "fmi2DoStep" in exports
+    assert imports and set(imports) <= SYSTEM_DLLS | {"imagehlp.dll"}, imports
+    assert b"V2.0+StewartPneumatic" in dll.read_bytes()

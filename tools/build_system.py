@@ -28,6 +28,7 @@ stewartpneumatic.plant.plant_fmu) or by path (default dist/StewartPneumatic.fmu)
 the same inputs and outputs, so the SSD differs only in the plant's file name.
 """
 import argparse
+import functools
 import html
 import os
 import shutil
@@ -382,21 +383,33 @@ STUDY_OUTPUTS = ([("reference", f"ref.{n}") for n in POSE] + [("controller", f"d
                  + [("plant", "mdot_supply")] + [("plant", f"leg[{i}].stuck") for i in range(1, 7)])
 
 
+def study_parameters(md) -> list:
+    """The names of an FMU's parameters (causality parameter), in its modelDescription's order:
+    what the study container exposes of each FMU."""
+    return [v.name for v in md.modelVariables if v.causality == "parameter"]
+
+
 def build_study_container(plant_fmu: Path, controller_fmu: Path, reference_fmu: Path, out: Path) -> None:
     """dist/StewartStudyLoop.fmu: the closed loop for studies (stewartpneumatic.study_loop), the
     same FMUs and connections as the SSP but the order of the Python loop that studies have always
     run (examples/default_scenario.py): the controller samples d(t_k) and r(t_k) and its voltage
     acts on [t_k, t_k+1) at once (no sample of delay): fmucontainer's sequential schedule, controller,
-    plant, reference. Every parameter of the three FMUs is exposed (<fmu>.<name>, lower case:
-    stewartpneumatic.m, stewartcontroller.Kp, stewartreference.trajectory, ...; fmucontainer reports
-    an ERROR that it cannot expose the array aggregate c_B and exposes its elements c_B[1..3]);
-    inputs: the wrench; outputs: STUDY_OUTPUTS. Runtime and modelDescription as build_container's."""
-    links, _, wrench, _ = system_interface(plant_fmu, controller_fmu, reference_fmu)
+    plant, reference. Every parameter of the three FMUs is exposed (<fmu>.<name>, the FMU's file
+    name in lower case as fmucontainer's auto_parameter names them: stewartpneumatic.m,
+    stewartcontroller.Kp, stewartreference.trajectory, ...), listed one by one (study_parameters):
+    auto_parameter would also ask for the FMI 2.0 "array aggregate" c_B that fmucontainer infers
+    from c_B[1..3] and then refuses with an ERROR; inputs: the wrench; outputs: STUDY_OUTPUTS (real
+    outputs of the container, also where the plant's variable is local, leg[i].x_pos:
+    _finish_container). Runtime and modelDescription as build_container's."""
+    links, _, wrench, mds = system_interface(plant_fmu, controller_fmu, reference_fmu)
     files = {"reference": reference_fmu.name, "controller": controller_fmu.name, "plant": plant_fmu.name}
+    order = ("controller", "plant", "reference")
     desc = {"name": out.name, "step_size": STEP_SIZE, "auto_link": False, "auto_input": False,
-            "auto_output": False, "auto_parameter": True, "sequential": True,
-            "fmu": [files[c] for c in ("controller", "plant", "reference")],
-            "input": [[n, files["plant"], n] for n in wrench],
+            "auto_output": False, "auto_parameter": False, "sequential": True,
+            "fmu": [files[c] for c in order],
+            "input": [[n, files["plant"], n] for n in wrench]
+                     + [[f"{Path(files[c]).stem.lower()}.{n}", files[c], n]
+                        for c in order for n in study_parameters(mds[c])],
             "output": [[files[e], c, c] for e, c in STUDY_OUTPUTS],
             "link": [[files[a], b, files[c], d] for a, b, c, d in links]}
     _run_fmucontainer(desc, (reference_fmu, controller_fmu, plant_fmu), out)
@@ -424,9 +437,47 @@ def build_container(plant_fmu: Path, controller_fmu: Path, reference_fmu: Path, 
     _run_fmucontainer(desc, (reference_fmu, controller_fmu, plant_fmu), out)
 
 
+# What fmucontainer (fmu-manipulation-toolbox 2.0) reports as a WARNING for decisions of ours:
+# (pattern of the message, why it is planned). They are printed as information with the reason;
+# any other WARNING is printed as fmucontainer wrote it, and any other ERROR stops the build.
+PLANNED_CONTAINER_MESSAGES = [
+    (r"FMU 'StewartPneumatic\w*\.fmu' does not specify preferred step size",
+     "the plant's step is the master's (its DefaultExperiment has no stepSize, so that fmpy's "
+     "simulate_fmu keeps its default output grid); the container's internal step is 1 ms"),
+    (r"Loop of links through the embedded FMU 'StewartController\.fmu'",
+     "a closed loop: the controller starts from the plant's initial legs at its first sample"),
+    (r"Sequential mode: the order of the configuration does not match the topological order",
+     "the study loop runs controller, plant, reference in this order on purpose: the order of the "
+     "Python loop the studies have always run (build_study_container)"),
+    (r"Output '.*' is not connected",
+     "only the listed outputs are exposed"),
+]
+
+
+def container_messages(text: str):
+    """fmucontainer's output sorted: (planned, other): planned {reason: count} of the WARNINGs in
+    PLANNED_CONTAINER_MESSAGES, other the WARNING and ERROR lines that are not planned."""
+    import re
+    planned, other = {}, []
+    for line in text.splitlines():
+        level = line.split("|", 1)[0].strip()
+        if level not in ("WARNING", "ERROR"):
+            continue
+        msg = line.split("|", 1)[1].strip() if "|" in line else line
+        for pattern, why in PLANNED_CONTAINER_MESSAGES:
+            if level == "WARNING" and re.search(pattern, msg):
+                planned[why] = planned.get(why, 0) + 1
+                break
+        else:
+            other.append(line)
+    return planned, other
+
+
 def _run_fmucontainer(desc: dict, fmus, out: Path) -> None:
     """fmucontainer on the JSON description desc with the FMUs fmus; the result finished as we ship
-    it (_finish_container) into out."""
+    it (_finish_container) into out. fmucontainer's INFO lines are printed as they are, its
+    planned WARNINGs as information with the reason (container_messages), an unplanned WARNING as
+    it is, and an ERROR stops the build."""
     import json
     with tempfile.TemporaryDirectory(prefix="sp_container_") as tmp:
         for f in fmus:
@@ -436,60 +487,110 @@ def _run_fmucontainer(desc: dict, fmus, out: Path) -> None:
         cmd = [exe if exe.exists() else "fmucontainer", "-container", "container.json", "-fmu-directory", tmp]
         print("+", " ".join(str(c) for c in cmd), flush=True)
         r = subprocess.run([str(c) for c in cmd], capture_output=True, text=True)
-        # fmucontainer lists every unconnected output (by design: only the listed ones are exposed)
-        for line in (r.stdout + r.stderr).splitlines():
-            if "is not connected" not in line:
+        text = r.stdout + r.stderr
+        planned, other = container_messages(text)
+        for line in text.splitlines():
+            if line.split("|", 1)[0].strip() not in ("WARNING", "ERROR"):
                 print("  " + line)
+        for why, n in planned.items():
+            print(f"  INFO     | planned ({n} message{'s' if n > 1 else ''} of fmucontainer): {why}")
+        for line in other:
+            print("  " + line)
+        errors = [line for line in other if line.split("|", 1)[0].strip() == "ERROR"]
         built = Path(tmp) / out.name
-        if r.returncode != 0 or not built.exists():
-            raise SystemExit(f"build_system.py: fmucontainer failed (exit {r.returncode})")
+        if r.returncode != 0 or not built.exists() or errors:
+            raise SystemExit(f"build_system.py: fmucontainer failed (exit {r.returncode})"
+                             + "".join(f"\n  {e}" for e in errors))
         out.parent.mkdir(parents=True, exist_ok=True)
-        import build_container_runtime
-        _finish_container(built, out, build_container_runtime.build())
+        _finish_container(built, out, container_runtimes())
     print(f"wrote {out}")
 
 
-def _finish_container(src: Path, out: Path, runtime: Path) -> None:
-    """src's container FMU as we ship it: (1) its linux64 runtime replaced by runtime, the one
-    tools/build_container_runtime.py builds from fmu-manipulation-toolbox's sources with our fix
-    (an embedded FMU's fmi2Discard and fmi2Terminated passed on instead of turned into fmi2Error);
-    (2) the ScalarVariable "time" (causality independent, no start) removed from its
-    modelDescription and the ModelStructure indices renumbered. FMI 2.0 allows that (2.2.7:
-    without an independent variable, "time" is implicitly present) and FMI Library (in libcosim,
+@functools.lru_cache(maxsize=None)
+def container_runtimes() -> dict:
+    """{platform: library} of the container runtime, built once per process
+    (tools/build_container_runtime.py) for every platform of build_platforms()."""
+    import build_container_runtime
+    return {p: build_container_runtime.build(platform=p) for p in build_platforms()}
+
+
+def _finish_container(src: Path, out: Path, runtimes: dict) -> None:
+    """src's container FMU as we ship it:
+    (1) its runtimes replaced by runtimes {platform: library}, the ones
+    tools/build_container_runtime.py builds from fmu-manipulation-toolbox's sources with our fixes
+    (an embedded FMU's fmi2Discard and fmi2Terminated passed on instead of turned into fmi2Error;
+    the set-up lines as debug messages and the log category following the status; win64 built
+    with MinGW-w64 too);
+    (2) in its modelDescription: the ScalarVariable "time" (causality independent, no start)
+    removed and the ModelStructure indices renumbered. FMI 2.0 allows that (2.2.7: without an
+    independent variable, "time" is implicitly present) and FMI Library (in libcosim,
     OMSimulator) rejects fmucontainer's explicit one ("Start attribute is required for this
-    causality, variability and initial combination"). The runtime does not read the file."""
-    import re
+    causality, variability and initial combination");
+    (3) every variable that ModelStructure/Outputs lists gets causality="output": fmucontainer
+    copies the causality of the embedded FMU's variable, so a local one it exposes (the plant's
+    state leg[i].x_pos in the study loop) was listed as an output but declared local (fmpy's
+    validator and fmutool -check reject that, FMI 2.0 2.2.8);
+    (4) the log category Warning declared beside Info and Error (the runtime's categories).
+    The runtime does not read the modelDescription."""
     with zipfile.ZipFile(src) as z:
         items = [(i, z.read(i.filename)) for i in z.infolist()]
-    binary = [i.filename for i, _ in items if i.filename.startswith("binaries/linux64/") and i.filename.endswith(".so")]
-    if len(binary) != 1:
-        raise SystemExit(f"build_system.py: the container has {len(binary)} linux64 binaries, expected 1")
+    replace = {}
+    for platform, runtime in runtimes.items():
+        ext = BINARY_EXT[platform]
+        binary = [i.filename for i, _ in items if i.filename.startswith(f"binaries/{platform}/") and i.filename.endswith(ext)]
+        if len(binary) != 1:
+            raise SystemExit(f"build_system.py: the container has {len(binary)} {platform} binaries, expected 1")
+        replace[binary[0]] = runtime.read_bytes()
     out_tmp = out.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(out_tmp, "w", zipfile.ZIP_DEFLATED) as z:
         for info, data in items:
-            if info.filename == binary[0]:
-                data = runtime.read_bytes()
+            if info.filename in replace:
+                data = replace[info.filename]
             if info.filename == "modelDescription.xml":
-                text = data.decode()
-                variables = re.findall(r"<ScalarVariable\b.*?</ScalarVariable>", text, flags=re.S)
-                time_var = [k for k, v in enumerate(variables) if re.search(r'\bname="time"', v)
-                            and 'causality="independent"' in v]
-                if len(time_var) == 1:
-                    k0 = time_var[0] + 1  # 1-based index of the removed variable
-                    text = text.replace(variables[time_var[0]], "", 1)
-
-                    def renumber(m):
-                        i = int(m.group(2))
-                        if i == k0:
-                            raise SystemExit("build_system.py: the container's ModelStructure refers to time")
-                        return f'{m.group(1)}"{i - 1 if i > k0 else i}"'
-                    text = re.sub(r'(<Unknown index=)"(\d+)"', renumber, text)
-                    text = re.sub(r'(dependencies=)"([\d ]*)"',
-                                  lambda m: f'{m.group(1)}"' + " ".join(str(int(i) - 1 if int(i) > k0 else int(i))
-                                                                    for i in m.group(2).split()) + '"', text)
-                data = text.encode()
+                data = _container_description(data.decode()).encode()
             z.writestr(info, data)
     out_tmp.replace(out)
+
+
+def _container_description(text: str) -> str:
+    """The container's modelDescription with (2)-(4) of _finish_container applied."""
+    import re
+    variables = re.findall(r"<ScalarVariable\b.*?</ScalarVariable>", text, flags=re.S)
+    # (3) the outputs' causality, by 1-based index into ModelVariables
+    outputs = re.search(r"<Outputs>(.*?)</Outputs>", text, flags=re.S)
+    listed = {int(i) for i in re.findall(r'<Unknown index="(\d+)"', outputs.group(1))} if outputs else set()
+    for k in sorted(listed):
+        v = variables[k - 1]
+        if 'causality="output"' not in v:
+            w, n = re.subn(r'\bcausality="\w+"', 'causality="output"', v, count=1)
+            if n != 1:
+                raise SystemExit(f"build_system.py: the container's output {k} has no causality")
+            text = text.replace(v, w, 1)
+            variables[k - 1] = w
+    # (2) the explicit independent variable "time"
+    time_var = [k for k, v in enumerate(variables) if re.search(r'\bname="time"', v)
+                and 'causality="independent"' in v]
+    if len(time_var) == 1:
+        k0 = time_var[0] + 1  # 1-based index of the removed variable
+        text = text.replace(variables[time_var[0]], "", 1)
+
+        def renumber(m):
+            i = int(m.group(2))
+            if i == k0:
+                raise SystemExit("build_system.py: the container's ModelStructure refers to time")
+            return f'{m.group(1)}"{i - 1 if i > k0 else i}"'
+        text = re.sub(r'(<Unknown index=)"(\d+)"', renumber, text)
+        text = re.sub(r'(dependencies=)"([\d ]*)"',
+                      lambda m: f'{m.group(1)}"' + " ".join(str(int(i) - 1 if int(i) > k0 else int(i))
+                                                        for i in m.group(2).split()) + '"', text)
+    # (4) the Warning category
+    if '<Category name="Warning"' not in text:
+        info = re.search(r'<Category name="Info"[^>]*/>', text)
+        if not info:
+            raise SystemExit("build_system.py: the container's modelDescription has no Info log category")
+        text = text.replace(info.group(0), info.group(0) + '<Category name="Warning" description="Warning log '
+                            'messages (an embedded FMU\'s warning or clean end)." />', 1)
+    return text
 
 
 def build_all(plant_fmu: Path, dist: Path, build_dir: Path) -> dict:

@@ -56,11 +56,26 @@ from pathlib import Path
 GENERATION_TOOL = "tools/fmi3_description.py from the FMI 2.0 modelDescription.xml"
 
 # what the project's FMI 2.0 files fold into FMI 3.0 arrays when the command line names none
-# (tests/test_fmi3_description.py checks that each fold is valid)
+# (tests/test_fmi3_description.py checks that each fold is valid). Every plant variant folds the
+# same families, chosen here once (issue 27: a variant missing from the table got scalars u[1]..,
+# so its FMI 3.0 FMU was no drop-in for the default one): a modelName that is not in the table
+# is an error, not "no arrays".
+PLANT_ARRAYS = ["u", "F_ext", "M_ext"]
+PLANT_VARIANTS = ("StewartPneumatic", "StewartPneumaticTwoChamber")
 DEFAULT_ARRAYS = {
-    "StewartPneumatic": ["u", "F_ext", "M_ext"],
+    **{variant: PLANT_ARRAYS for variant in PLANT_VARIANTS},
     "StewartController": ["d_meas", "u", "d_ref"],
+    "StewartReference": [],
 }
+
+
+def default_arrays(model_name: str) -> list:
+    """The families an FMU of the project folds into FMI 3.0 arrays (DEFAULT_ARRAYS)."""
+    if model_name not in DEFAULT_ARRAYS:
+        raise ConversionError(f"modelName {model_name!r} has no entry in DEFAULT_ARRAYS (a new plant variant "
+                              f"belongs in PLANT_VARIANTS); name the arrays with --array")
+    return list(DEFAULT_ARRAYS[model_name])
+
 
 TYPE_MAP = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String",
             "Enumeration": "Enumeration"}
@@ -689,17 +704,17 @@ def main(argv=None) -> int:
     ap.add_argument("out", type=Path, help="the FMI 3.0 modelDescription.xml to write")
     ap.add_argument("--array", nargs="*", metavar="NAME", default=None,
                     help="FMI 2.0 families NAME[1..n] to fold into FMI 3.0 arrays (default: "
-                         "DEFAULT_ARRAYS of the model, none for another model; --array alone: none)")
+                         "DEFAULT_ARRAYS of the model, an error for a model it does not list; --array alone: none)")
     ap.add_argument("--header", type=Path, help="also write the C header of the layout")
     ap.add_argument("--prefix", help="prefix of the header's names (with --header)")
     args = ap.parse_args(argv)
     if (args.header is None) != (args.prefix is None):
         ap.error("--header and --prefix go together")
     text2 = args.md2.read_text(encoding="utf-8")
-    arrays = args.array
-    if arrays is None:
-        arrays = DEFAULT_ARRAYS.get(ET.fromstring(text2).get("modelName"), [])
     try:
+        arrays = args.array
+        if arrays is None:
+            arrays = default_arrays(ET.fromstring(text2).get("modelName"))
         text, layout = convert(text2, arrays=arrays)
     except ConversionError as e:
         print(f"fmi3_description.py: {args.md2}: {e}", file=sys.stderr)
