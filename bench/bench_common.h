@@ -80,8 +80,13 @@ static inline double time_derivative_calls(int (*eval)(void *c, const double *x,
 int sp_glue_cs_stats(void *c, SP_IntStats *s); /* fmu_src/model_plant.c, linked statically */
 
 static const char *const METHODS[] = {"auto", "explicit", "implicit", "bdf"}; /* cs.method - 1 */
-static const char *const SCENARIOS[] = {"moving", "rest", "smooth", "endstop", "stiff", "replay"};
-enum { SC_MOVING, SC_REST, SC_SMOOTH, SC_ENDSTOP, SC_STIFF, SC_REPLAY };
+static const char *const SCENARIOS[] = {"moving", "rest", "smooth", "endstop", "stiff", "replay", "onstop",
+                                        "stopmove"};
+/* replay and the last two run only when named: onstop = rest with the base joints resting on
+ * their stops (theta_A_max 1e-4 rad below the home pose's angle: docs/model.md 6.1), stopmove = the
+ * moving case from there (its contacts made and broken) */
+enum { SC_MOVING, SC_REST, SC_SMOOTH, SC_ENDSTOP, SC_STIFF, SC_REPLAY, SC_ONSTOP, SC_STOPMOVE };
+#define SP_BENCH_THETA_A_ON_STOP 0.50522704 /* 0.50532704 rad at home, less 1e-4 */
 
 /* The calls a harness makes on the instance of its run r, over its standard's API (nonzero:
  * failed). */
@@ -150,7 +155,7 @@ static inline int time_cs_steps(const CsCalls *f, void *r, void *c, const char *
         }
         double t_start = now();
         double u[6];
-        if (scenario == SC_MOVING || scenario == SC_SMOOTH || scenario == SC_STIFF) {
+        if (scenario == SC_MOVING || scenario == SC_SMOOTH || scenario == SC_STIFF || scenario == SC_STOPMOVE) {
             for (int i = 0; i < 6; i++) u[i] = 1.5 * sin(2 * 3.14159265358979 * 3.0 * t + i * 1.0471975512);
             f->set_u(r, u);
         } else if (scenario == SC_REPLAY) {
@@ -174,10 +179,10 @@ static inline int time_cs_steps(const CsCalls *f, void *r, void *c, const char *
     long k999 = (long)floor(0.999 * (n - 1));
     printf("%s%-8s %-8s  %7.1f us per step (%ld steps = %g s simulated; pose.z %.6f m)  wall: median %6.1f  "
            "p99.9 %7.1f  max %7.1f us | CPU mean %6.1f us | per step: "
-           "rhs %5.1f  roots %5.1f  jac %5.2f  steps %5.2f  rest %4.2f  switches %ld/%ld",
+           "rhs %5.1f  roots %5.1f (their own FK %4.1f)  jac %5.2f  steps %5.2f  rest %4.2f  switches %ld/%ld",
            label, SCENARIOS[scenario], METHODS[method], 1e6 * total / n, n, n * h, z, 1e6 * dt[n / 2], 1e6 * dt[k999],
            1e6 * dt[n - 1], 1e6 * total_cpu / n,
-           (double)(s1.rhs - s0.rhs) / n, (double)(s1.roots - s0.roots) / n,
+           (double)(s1.rhs - s0.rhs) / n, (double)(s1.roots - s0.roots) / n, (double)(s1.roots_fk - s0.roots_fk) / n,
            (double)(s1.jacs - s0.jacs) / n, (double)(s1.steps - s0.steps) / n,
            (double)(s1.rest_shortcuts - s0.rest_shortcuts) / n, s1.switches_to_implicit - s0.switches_to_implicit,
            s1.switches_to_explicit - s0.switches_to_explicit);
@@ -197,15 +202,15 @@ static inline int listed(const char *list, const char *name) {
 }
 
 /* The command line [steps [methods [scenarios]]] (default 5000 steps, all methods, all
- * scenarios but replay, which runs only when named): run(method, scenario, steps, arg) for each;
+ * scenarios but replay, onstop and stopmove, which run only when named): run(method, scenario, steps, arg) for each;
  * stops at the first failure (1). */
 static inline int for_each_run(int argc, char **argv, int (*run)(int method, int scenario, long n, int arg), int arg) {
     long n = argc > 0 ? atol(argv[0]) : 5000;
     const char *methods = argc > 1 ? argv[1] : NULL, *scenarios = argc > 2 ? argv[2] : NULL;
     if (n < 1) n = 1;
-    for (int s = 0; s < 6; s++)
+    for (int s = 0; s <= SC_STOPMOVE; s++)
         for (int m = 0; m < 4; m++)
-            if ((s < SC_REPLAY || (scenarios && strstr(scenarios, "replay"))) && listed(scenarios, SCENARIOS[s]) &&
+            if ((s < SC_REPLAY || (scenarios && strstr(scenarios, SCENARIOS[s]))) && listed(scenarios, SCENARIOS[s]) &&
                 listed(methods, METHODS[m]) && run(m, s, n, arg))
                 return 1;
     return 0;

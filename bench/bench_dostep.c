@@ -8,6 +8,9 @@
  *   endstop:  all valves at -3 V for 0.6 s, then closed for 0.6 s, from the equilibrium again
  *             every 1.2 s (pistons run into their lower end stops, bounce and stick);
  *   stiff:    the smooth case with v_eps = 1e-5 m/s (100x stiffer at v = 0), where auto pays;
+ *   onstop:   rest with the base joints resting on their stops (theta_A_max 1e-4 rad below the
+ *             home pose's angle, docs/model.md 6.1); stopmove: the moving case from there (contacts
+ *             made and broken); both run only when named;
  *   replay:   the default scenario's valve voltages, one row of six per 1 ms step, from the file
  *             SP_REPLAY_FILE (bench/replay_inputs.py writes it from examples/default_scenario.py's
  *             closed loop): its median, 99.9th percentile and worst single step are what a
@@ -29,7 +32,7 @@
 #include "bench_common.h"
 
 static const fmi2ValueReference method_vr = 353, friction_vr = 341, v_eps_vr = 328, u_vr[6] = {1, 2, 3, 4, 5, 6},
-                                z_vr = 202;
+                                z_vr = 202, theta_A_max_vr = 333;
 
 typedef struct {
     fmi2Component c;
@@ -58,11 +61,12 @@ static int run(int method, int scenario, long n, int unused) {
     fmi2Component c = fmi2Instantiate("bench", fmi2CoSimulation, SP_MODEL_GUID, "", &cb, fmi2False, fmi2False);
     Run r = {c, method + 1};
     fmi2Integer fm = 1;
-    const fmi2Real v_eps_stiff = 1e-5;
+    const fmi2Real v_eps_stiff = 1e-5, theta_on_stop = SP_BENCH_THETA_A_ON_STOP;
     if (!c || fmi2SetupExperiment(c, fmi2False, 0, 0, fmi2False, 0) != fmi2OK ||
         fmi2SetInteger(c, &method_vr, 1, &r.method) != fmi2OK ||
         ((scenario == SC_SMOOTH || scenario == SC_STIFF) && fmi2SetInteger(c, &friction_vr, 1, &fm) != fmi2OK) ||
         (scenario == SC_STIFF && fmi2SetReal(c, &v_eps_vr, 1, &v_eps_stiff) != fmi2OK) ||
+        ((scenario == SC_ONSTOP || scenario == SC_STOPMOVE) && fmi2SetReal(c, &theta_A_max_vr, 1, &theta_on_stop) != fmi2OK) ||
         fmi2EnterInitializationMode(c) != fmi2OK || fmi2ExitInitializationMode(c) != fmi2OK) {
         fprintf(stderr, "initialisation failed\n");
         return 1;

@@ -16,9 +16,11 @@ controller sample, the FMU's own integrator):
   (docs/model.md 8.4, 11). fmi2DoStep returns fmi2Discard, fmi2Terminated is true, the FMU logs
   the reason once; the run ends there (with 25 kg: at 0.896 s, leg 1's p_n);
 * dist/StewartPneumaticTwoChamber.fmu (each chamber's pressure a state): the compressed chamber
-  does not pull the other one down, the same loop carries on past the overload until the
-  positive feedback has walked the platform to the edge of its workspace, where forward
-  kinematics fails (with 25 kg: at 1.823 s).
+  does not pull the other one down, the same loop carries on past the overload; the positive
+  feedback then drives the legs to their joints' angle limits, where the joint stops (docs/model.md
+  6.1) hold them: the platform is slammed from stop to stop for as long as the run lasts (with the
+  stops off, jointModel = 1, it walked to the edge of its workspace and forward kinematics failed
+  there, with 25 kg at 1.823 s).
 
     .venv/bin/python examples/diverging_controller.py [--duration 3] [--payload 25] [--out-dir results] [--no-plot]
 
@@ -26,9 +28,10 @@ Prints per plant how far the run got and how it ended (the FMU's logged message)
 <out-dir>/diverging_controller.png: one column per plant, from the top: the chamber pressures
 p_p and p_n of the six legs (outputs of both FMUs; in the default one p_m +- p_d/2) with the
 supply p_s and the atmosphere p_atm (the FMU's parameters), the pressure difference p_d, the
-pistons' positions x_pos in their stroke, the supply mass flow mdot_supply (the FMU's output: the
-sum over the legs of the flow drawn from the supply, docs/model.md 8.2) and the valve commands;
-a dotted line marks where a run ended. <out-dir>/diverging_controller.npz holds the recorded
+pistons' positions x_pos in their stroke, the joints' angles theta_A (solid) and theta_B (dashed)
+with their limits theta_A_max, theta_B_max, the joint stops' moments M_A, M_B (0 out of contact),
+the supply mass flow mdot_supply (the FMU's output: the sum over the legs of the flow drawn from
+the supply, docs/model.md 8.2) and the valve commands; a dotted line marks where a run ended. <out-dir>/diverging_controller.npz holds the recorded
 samples (keys "<plant>/<column>"), <out-dir>/diverging_controller.csv one line per plant (end
 time, status, pressure range, the FMU's reason).
 """
@@ -52,7 +55,9 @@ PLANT_TITLES = {"default": "StewartPneumatic.fmu (mean pressure fixed at p_m)",
                 "two": "StewartPneumaticTwoChamber.fmu (both chamber pressures states)"}
 # recorded besides the loop's own columns: the chamber pressures, the pistons, the supply flow,
 # and the velocities (the kinetic energy of the isentropic overshoot bound, docs/model.md 8.4)
-OUTPUTS = ([f"leg[{i}].{q}" for q in ("p_p", "p_n", "p_d", "x_pos", "x_pos_dot") for i in LEGS]
+# the joints: their angles and the stops' moments (docs/model.md 6.1)
+OUTPUTS = ([f"leg[{i}].{q}" for q in ("p_p", "p_n", "p_d", "x_pos", "x_pos_dot", "theta_A", "theta_B", "M_A", "M_B")
+            for i in LEGS]
            + ["mdot_supply", "vel[1]", "vel[2]", "vel[3]", "omega[1]", "omega[2]", "omega[3]"])
 END_MARK = "fmi2Terminated is true"   # the FMU's message when a run ends (docs/model.md 11)
 
@@ -100,7 +105,7 @@ def plot_results(runs, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(5, len(runs), figsize=(6.5 * len(runs), 13), sharex=True, squeeze=False)
+    fig, ax = plt.subplots(7, len(runs), figsize=(6.5 * len(runs), 18), sharex=True, squeeze=False)
     for col, res in enumerate(runs.values()):
         rec, par, t = res["rec"], res["par"], res["rec"]["time"]
         a = ax[0, col]
@@ -129,10 +134,25 @@ def plot_results(runs, path):
         a.set_ylabel("piston x_pos [mm]")
         a.legend(loc="upper left", fontsize=6, ncol=6)
         a = ax[3, col]
+        for i in LEGS:
+            a.plot(t, np.degrees(rec[f"leg[{i}].theta_A"]), f"C{i - 1}", lw=0.9, label=f"leg {i} theta_A")
+            a.plot(t, np.degrees(rec[f"leg[{i}].theta_B"]), f"C{i - 1}--", lw=0.9, label=f"leg {i} theta_B")
+        a.axhline(np.degrees(par["theta_A_max"]), color="r", ls="-.", lw=1, label="theta_A_max")
+        if par["theta_B_max"] != par["theta_A_max"]:
+            a.axhline(np.degrees(par["theta_B_max"]), color="r", ls=":", lw=1, label="theta_B_max")
+        a.set_ylabel("joint angle [deg]")
+        a.legend(loc="upper left", fontsize=6, ncol=4)
+        a = ax[4, col]
+        for i in LEGS:
+            a.plot(t, rec[f"leg[{i}].M_A"] / 1e3, f"C{i - 1}", lw=0.9, label=f"leg {i} M_A")
+            a.plot(t, rec[f"leg[{i}].M_B"] / 1e3, f"C{i - 1}--", lw=0.9, label=f"leg {i} M_B")
+        a.set_ylabel("joint-stop moment [kN m]")
+        a.legend(loc="upper left", fontsize=6, ncol=4)
+        a = ax[5, col]
         a.plot(t, rec["mdot_supply"] * 1e3, "C0", lw=0.9)
         a.axhline(0, color="k", lw=0.8)
         a.set_ylabel("supply flow mdot_supply [g/s]")
-        a = ax[4, col]
+        a = ax[6, col]
         for i in LEGS:
             a.step(t, rec[f"u[{i}]"], f"C{i - 1}", where="post", lw=0.8, label=f"u[{i}]")
         a.set_ylabel("valve command [V]")

@@ -22,7 +22,7 @@ MECHANICAL = ["x_pos", "x_pos_dot", "d", "d_dot"]
 LAYOUTS = {"mean": ["p_d"] + MECHANICAL, "two": ["p_p", "p_n"] + MECHANICAL}
 STATES = LAYOUTS["mean"]
 POSE = ["x", "y", "z", "alpha", "beta", "gamma"]
-LEG_OUTPUTS = ["F", "p_p", "p_n", "theta_A", "theta_B", "p_d", "F_fr", "mdot_p", "mdot_n"]
+LEG_OUTPUTS = ["F", "p_p", "p_n", "theta_A", "theta_B", "p_d", "F_fr", "mdot_p", "mdot_n", "M_A", "M_B"]
 SCALAR_OUTPUTS = ["mdot_supply"]
 
 

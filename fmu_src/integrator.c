@@ -1,6 +1,7 @@
 /* Embedded integrators for Co-Simulation (see integrator.h): SUNDIALS ARKODE (ERKStep,
  * ARKStep) and CVODE behind one sp_integrate. */
 #include "integrator.h"
+#include "linalg.h"
 
 #include <float.h>
 #include <math.h>
@@ -83,7 +84,9 @@ struct SP_Integrator {
 
 static int same_modes(const SP_Modes *a, const SP_Modes *b) {
     for (int i = 0; i < SP_NLEGS; i++)
-        if (a->slip[i] != b->slip[i] || a->lower[i] != b->lower[i] || a->upper[i] != b->upper[i]) return 0;
+        if (a->slip[i] != b->slip[i] || a->lower[i] != b->lower[i] || a->upper[i] != b->upper[i] ||
+            a->joint_A[i] != b->joint_A[i] || a->joint_B[i] != b->joint_B[i])
+            return 0;
     return 1;
 }
 
@@ -115,13 +118,75 @@ static int rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
     return 0;
 }
 
-/* Event indicators straight from the state (no forward kinematics, docs/model.md 7.3). */
+/* Are the leg lengths of x and y the same to a tenth of forward kinematics' tolerance? The joints'
+ * cosines are functions of the pose alone, which forward kinematics solves to SP_FK_TOL on the leg
+ * lengths (whatever the warm start puts inside it): a pose solved for leg lengths that close to x's
+ * is as much x's as a new solve would be (an explicit step's last stage and its end point, say,
+ * which differ in the last bits). */
+static int same_legs(const double x[SP_NSTATES], const double y[SP_NSTATES]) {
+    for (int i = 0; i < SP_NLEGS; i++)
+        if (!(fabs(x[SP_IDX(i, SP_K_D)] - y[SP_IDX(i, SP_K_D)]) <= 0.1 * SP_FK_TOL)) return 0;
+    return 1;
+}
+
+/* Root location (of a friction event, say) evaluates the indicators at states near the last
+ * evaluation's: a joint's indicator then needs no pose of its own when it is farther from zero
+ * than its cosine can move between the two states. The pose moves by (dp, dphi) = J^-1 (d_x - d_ev)
+ * to first order (J's factors at the evaluation's pose are the warm start's memo), the leg vector
+ * D_i by at most |dp| + r_B |dphi|, its unit vector s_i by twice that over d_i, c_A by as much and
+ * c_B by |dphi| more; twice that (for the second-order rest, |dq|^2, negligible for the at most
+ * 1e-4 m of leg length accepted here) bounds the change. 1 when every joint's indicator at the
+ * evaluation is farther from zero than the bound: its value there has the sign it has at x, which
+ * is all root finding uses of an indicator that does not change sign (it does not enter the
+ * location of another's root), so the run is the one a pose solved at x would give. */
+static int joints_far(const SP_Integrator *I, const SP_ModelRef *m, const double x[SP_NSTATES]) {
+    const SP_FKMemo *memo = &m->fk->memo;
+    if (!memo->valid || memcmp(memo->q, I->ev.out.pose, sizeof memo->q) != 0) return 0;
+    double dq[6], dd = 0.0;
+    for (int i = 0; i < SP_NLEGS; i++) {
+        dq[i] = x[SP_IDX(i, SP_K_D)] - I->ev_x[SP_IDX(i, SP_K_D)];
+        dd = fmax(dd, fabs(dq[i]));
+    }
+    if (!(dd <= 1e-4)) return 0;
+    sp_lu6_solve(memo->LU, memo->piv, dq);
+    const double dp = sqrt(dq[0] * dq[0] + dq[1] * dq[1] + dq[2] * dq[2]);
+    const double dphi = sqrt(dq[3] * dq[3] + dq[4] * dq[4] + dq[5] * dq[5]);
+    const double d_lo = m->P->d_min - SP_D_MARGIN * (m->P->d_max - m->P->d_min);
+    const double bound = 2.0 * (2.0 * (dp + m->P->r_B * dphi) / d_lo + dphi) + 1e-12;
+    if (!(bound < 1e-3)) return 0;
+    const SP_JointKin *jk = &I->ev.jk;
+    for (int i = 0; i < SP_NLEGS; i++)
+        if (!(fabs(jk->c_A[i] - m->G->cos_max[0]) > bound && fabs(jk->c_B[i] - m->G->cos_max[1]) > bound)) return 0;
+    return 1;
+}
+
+/* Event indicators (docs/model.md 7.3): the friction, end-stop and domain ones straight from the
+ * state; the joints' (jointModel = stops) from the pose of the last evaluation if it was at this
+ * very state (an explicit step's last stage is its end point), else from forward kinematics on a
+ * copy of the warm start, so that the right-hand side's warm start stays as it was. */
 static int roots(realtype t, N_Vector y, realtype *g, void *ud) {
     (void)t;
     SP_Integrator *I = (SP_Integrator *)ud;
     const SP_ModelRef *m = I->m;
+    const double *x = NV_DATA_S(y);
     I->stats.roots++;
-    sp_indicators(m->P, m->IP, m->M, NV_DATA_S(y), g);
+    SP_JointKin jk;
+    const SP_JointKin *pj = NULL;
+    if (m->IP->jointModel == SP_JOINT_STOPS) {
+        if (I->ev_x_valid && (same_legs(I->ev_x, x) || joints_far(I, m, x))) {
+            pj = &I->ev.jk;
+            I->stats.roots_reused++;
+        } else {
+            SP_FKCache fk = *m->fk;
+            I->stats.roots_fk++;
+            if (sp_joint_cosines(m->P, m->G, x, &fk, &jk, &I->rhs_msg) != SP_OK) {
+                I->rhs_status = SP_DOMAIN;
+                return -1;
+            }
+            pj = &jk;
+        }
+    }
+    sp_indicators(m->P, m->IP, m->G, m->M, x, pj, g);
     if (sp_check_indicators(g, &I->rhs_msg) == SP_OK) return 0;
     I->rhs_status = SP_DOMAIN;
     return -1;
@@ -640,7 +705,19 @@ SP_Status sp_integrate(SP_Integrator *I, const SP_ModelRef *m, const SP_SolverPa
             }
             SP_ModeChange ch[SP_MAX_CHANGES];
             int states_changed = 0;
-            int n = sp_update_modes(m->P, m->IP, x, m->M, ch, &states_changed);
+            SP_JointKin jk; /* the joints at the event (a copy of the warm start, as in roots) */
+            const SP_JointKin *pj = NULL;
+            if (m->IP->jointModel == SP_JOINT_STOPS) {
+                SP_FKCache fk = *m->fk;
+                SP_Msg why;
+                if (sp_joint_kin(m->P, m->G, x, &fk, &jk, &why) != SP_OK) {
+                    snprintf(msg->text, sizeof msg->text, "at the event at t = %.9g s: %.400s", t, why.text);
+                    st = SP_END; /* the event point itself is at the edge of the workspace */
+                    break;
+                }
+                pj = &jk;
+            }
+            int n = sp_update_modes(m->P, m->IP, m->G, x, pj, m->M, ch, &states_changed);
             if (m->on_change)
                 for (int k = 0; k < n && k < SP_MAX_CHANGES; k++) m->on_change(m->ctx, t, &ch[k]);
             if (h_last > 0) h0 = h_last;

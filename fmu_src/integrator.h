@@ -114,10 +114,12 @@ typedef struct {
 
 /* Cumulative work counters of an integrator (diagnostics for benchmarks; not model state).
  * rhs: model evaluations; rhs_reused: right-hand-side calls answered with the evaluation at hand
- * at the same state and modes (not counted in rhs). */
+ * at the same state and modes (not counted in rhs); roots_reused, roots_fk: root-function calls
+ * whose joint indicators (jointModel = stops) came from the evaluation at hand, and from a forward
+ * kinematics of their own. */
 typedef struct {
     long calls, rest_shortcuts, rhs, rhs_reused, roots, jacs, steps, lin_setups, switches_to_implicit,
-        switches_to_explicit;
+        switches_to_explicit, roots_reused, roots_fk;
 } SP_IntStats;
 
 SP_Status sp_integrator_new(SP_Integrator **out, SP_Msg *msg);

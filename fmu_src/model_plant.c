@@ -135,9 +135,14 @@ static int ensure_initial(Plant *S, const char *fn) {
         return FAIL(S, FC_ERROR, fn, "%s", msg.text);
     sp_geometry(&S->st.P, &S->st.G);
     S->st.fk.valid = 0;
-    if (sp_initial_state(&S->st.P, &S->st.G, &S->st.in, S->st.x, &S->st.fk, &msg) != SP_OK)
+    if (sp_initial_state(&S->st.P, &S->st.IP, &S->st.G, &S->st.in, S->st.x, &S->st.fk, &msg) != SP_OK)
         return FAIL(S, FC_ERROR, fn, "%s", msg.text);
-    sp_initial_modes(&S->st.P, &S->st.IP, S->st.x, &S->st.M);
+    SP_JointKin jk; /* the joints at pose0 (a copy of the warm start: the evaluations' stays as it was) */
+    SP_FKCache fk = S->st.fk;
+    const int joints = S->st.IP.jointModel == SP_JOINT_STOPS;
+    if (joints && sp_joint_kin(&S->st.P, &S->st.G, S->st.x, &fk, &jk, &msg) != SP_OK)
+        return FAIL(S, FC_ERROR, fn, "pose0: %s", msg.text);
+    sp_initial_modes(&S->st.P, &S->st.IP, &S->st.G, S->st.x, joints ? &jk : NULL, &S->st.M);
     S->st.init_valid = 1;
     S->st.ev_valid = 0;
     return FC_OK;
@@ -174,7 +179,8 @@ static void check_excursions(Plant *S) {
         S->st.accepted_theta[i] = fmax(tA, tB);
         int joint = tA > S->st.P.theta_A_max || tB > S->st.P.theta_B_max;
         if (joint && !S->st.joint_excursion[i]) S->st.joint_since[i] = S->st.core.time;
-        if (joint && !S->st.joint_excursion[i])
+        /* jointModel = free: a warning; with the stops a contact is an event (logEvents) */
+        if (joint && !S->st.joint_excursion[i] && S->st.IP.jointModel == SP_JOINT_FREE)
             LOG(S, FC_WARNING, FC_LOG_WARNING,
                 "t = %g s: leg %d joint angle beyond its limit (theta_A = %.4g rad, theta_A_max = "
                 "%.4g rad; theta_B = %.4g rad, theta_B_max = %.4g rad)",
@@ -206,15 +212,21 @@ static void end_diagnosis(const Plant *S, char *out, size_t cap) {
                      sp_cond1_6((const double(*)[6])K.J), sp_cond1_6((const double(*)[6])K0.J));
     double worst = 0.0;
     int any = 0;
+    const int stops = S->st.IP.jointModel == SP_JOINT_STOPS;
     for (int i = 0; i < SP_NLEGS && n > 0 && (size_t)n < cap; i++) {
         if (!S->st.joint_excursion[i]) continue;
         worst = fmax(worst, S->st.accepted_theta[i]);
-        n += snprintf(out + n, cap - (size_t)n, "%s %d (since t = %.4g s)", any ? "," : "; joints beyond their limits: legs",
-                      i + 1, S->st.joint_since[i]);
+        const int a = S->st.M.joint_A[i], b = S->st.M.joint_B[i];
+        n += snprintf(out + n, cap - (size_t)n, "%s %d (%ssince t = %.4g s)",
+                      any ? "," : stops ? "; joints on their stops: legs" : "; joints beyond their limits: legs", i + 1,
+                      !stops ? "" : a && b ? "base and platform, " : a ? "base, " : b ? "platform, " : "",
+                      S->st.joint_since[i]);
         any = 1;
     }
     if (n > 0 && (size_t)n < cap)
-        snprintf(out + n, cap - (size_t)n, any ? "; largest angle %.3g rad (limits %.3g, %.3g rad)" : "; no joint beyond its limit",
+        snprintf(out + n, cap - (size_t)n,
+                 any ? "; largest angle %.3g rad (limits %.3g, %.3g rad)"
+                     : stops ? "; no joint on its stop" : "; no joint beyond its limit",
                  worst, S->st.P.theta_A_max, S->st.P.theta_B_max);
 }
 
@@ -459,9 +471,15 @@ static int get_event_indicators(void *m, const char *fn, double z[]) {
 static void log_change(void *ctx, double t, const SP_ModeChange *ch) {
     static const char *const KIND[] = {"sticks", "breaks away", "reverses without sticking",
                                        "touches its lower end stop", "leaves its lower end stop",
-                                       "touches its upper end stop", "leaves its upper end stop"};
-    LOG((Plant *)ctx, FC_OK, FC_LOG_EVENTS, "t = %.9g s: piston of leg %d %s (applied force %.6g N)", t, ch->leg + 1,
-        KIND[ch->kind], ch->F_app);
+                                       "touches its upper end stop", "leaves its upper end stop",
+                                       "base joint reaches its stop", "base joint leaves its stop",
+                                       "platform joint reaches its stop", "platform joint leaves its stop"};
+    if (ch->kind >= SP_EV_JOINT_A_ON)
+        LOG((Plant *)ctx, FC_OK, FC_LOG_EVENTS, "t = %.9g s: leg %d's %s (joint angle %.6g rad)", t, ch->leg + 1,
+            KIND[ch->kind], ch->F_app);
+    else
+        LOG((Plant *)ctx, FC_OK, FC_LOG_EVENTS, "t = %.9g s: piston of leg %d %s (applied force %.6g N)", t,
+            ch->leg + 1, KIND[ch->kind], ch->F_app);
 }
 
 /* Logs a switch of method under cs.method = auto (logEvents). */
@@ -475,10 +493,22 @@ static void log_switch(void *ctx, double t, int to, long rhs_evals) {
 
 static int event_update(void *m, const char *fn, FM_EventInfo *info) {
     Plant *S = (Plant *)m;
-    /* docs/model.md 7.4: the sweep iterates to a consistent set of modes itself. */
+    /* docs/model.md 7.4: the sweep iterates to a consistent set of modes itself; the joints' flags
+     * need the pose and twist at x, the evaluation's */
     SP_ModeChange ch[SP_MAX_CHANGES];
     int states_changed = 0;
-    int n = sp_update_modes(&S->st.P, &S->st.IP, S->st.x, &S->st.M, ch, &states_changed);
+    SP_JointKin jk; /* the joints' cosines and rates at x (a copy of the warm start: it stays as it was) */
+    int have_jk = 0;
+    if (S->st.IP.jointModel == SP_JOINT_STOPS) {
+        int st = ensure_initial(S, fn);
+        if (st != FC_OK) return st;
+        SP_FKCache fk = S->st.fk;
+        SP_Msg why;
+        /* an x whose pose cannot be solved (the end of its domain, below): the joints' flags stay */
+        have_jk = sp_joint_kin(&S->st.P, &S->st.G, S->st.x, &fk, &jk, &why) == SP_OK;
+    }
+    int n = sp_update_modes(&S->st.P, &S->st.IP, &S->st.G, S->st.x, have_jk ? &jk : NULL, &S->st.M, ch,
+                            &states_changed);
     for (int k = 0; k < n && k < SP_MAX_CHANGES; k++) log_change(S, S->st.core.time, &ch[k]);
     if (n > 0 || states_changed) S->st.ev_valid = 0;
     if (sp_domain_indicator(&S->st.P, S->st.x) <= SP_DOMAIN_END_TOL) {
@@ -576,7 +606,8 @@ static int terminated(void *m) { return ((Plant *)m)->terminated; }
 /* version 2: valveModel; version 3 (issue 9): + cs.method and the Co-Simulation integrator's
  * carry; version 3 (issue 13): + the interface and the sizes, fields checked; version 4: both.
  * Older buffers are refused with a message naming both versions. */
-#define FMUSTATE_VERSION 4u
+/* version 5 (issue 28): + the joint stops' contact flags (and the Jacobian's) */
+#define FMUSTATE_VERSION 5u
 
 static int is_flag(int v) { return v == 0 || v == 1; }
 
@@ -654,6 +685,8 @@ static void fields(FC_Bytes *b, void *p, int dir) {
         I32(st->M.slip[i]);
         I32(st->M.lower[i]);
         I32(st->M.upper[i]);
+        I32(st->M.joint_A[i]);
+        I32(st->M.joint_B[i]);
         I32(st->joint_excursion[i]);
         I32(st->stop_excursion[i]);
     }
@@ -677,6 +710,8 @@ static void fields(FC_Bytes *b, void *p, int dir) {
         I32(st->carry.jac_modes.slip[i]);
         I32(st->carry.jac_modes.lower[i]);
         I32(st->carry.jac_modes.upper[i]);
+        I32(st->carry.jac_modes.joint_A[i]);
+        I32(st->carry.jac_modes.joint_B[i]);
     }
     if (st->carry.jac_valid == 1) /* the cached Jacobian, only if there is one */
         fc_f64s(b, st->carry.J, SP_NSTATES * SP_NSTATES, dir);

@@ -100,8 +100,10 @@ SP_Status sp_check_params(const SP_Params *P, SP_Msg *msg) {
     REQUIRE(P->c_rod >= 0, "c_rod", "the rod damping must be >= 0");
     REQUIRE(P->k_stop > 0, "k_stop", "the end-stop stiffness must be > 0");
     REQUIRE(P->c_stop >= 0, "c_stop", "the end-stop damping must be >= 0");
-    REQUIRE(P->theta_A_max > 0 && P->theta_A_max <= PI, "theta_A_max", "must lie in (0, pi] rad");
-    REQUIRE(P->theta_B_max > 0 && P->theta_B_max <= PI, "theta_B_max", "must lie in (0, pi] rad");
+    REQUIRE(P->theta_A_max > 0 && P->theta_A_max < PI, "theta_A_max", "must lie in (0, pi) rad");
+    REQUIRE(P->theta_B_max > 0 && P->theta_B_max < PI, "theta_B_max", "must lie in (0, pi) rad");
+    REQUIRE(P->k_joint >= 0, "k_joint", "the joint-stop stiffness must be >= 0");
+    REQUIRE(P->c_joint >= 0, "c_joint", "the joint-stop damping must be >= 0");
     REQUIRE(fabs(P->pose0[4]) < PI / 2, "pose0.beta",
             "the pitch angle must lie in (-pi/2, pi/2) (Euler-angle singularity)");
 #undef REQUIRE
@@ -133,6 +135,8 @@ void sp_geometry(const SP_Params *P, SP_Geometry *G) {
         G->b[i][1] = P->r_B * sin(phi);
         G->b[i][2] = 0.0;
     }
+    G->cos_max[0] = cos(P->theta_A_max);
+    G->cos_max[1] = cos(P->theta_B_max);
 }
 
 void sp_rotation(double alpha, double beta, double gamma, double R[3][3]) {
@@ -372,6 +376,10 @@ SP_Status sp_check_int_params(const SP_IntParams *IP, SP_Msg *msg) {
                 IP->valveModel);
         return SP_BAD_PARAM;
     }
+    if (IP->jointModel != SP_JOINT_FREE && IP->jointModel != SP_JOINT_STOPS) {
+        set_msg(msg, "invalid parameter jointModel: %d is not 1 (free) or 2 (stops)", IP->jointModel);
+        return SP_BAD_PARAM;
+    }
     return SP_OK;
 }
 
@@ -512,10 +520,37 @@ static void record(SP_ModeChange *changes, int n, int leg, SP_EventKind kind, do
     }
 }
 
-int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M,
-                    SP_ModeChange changes[SP_MAX_CHANGES], int *states_changed) {
+/* Step 3 of docs/model.md 7.4 for one joint: its contact flag from its cosine c (below cos_max:
+ * beyond the limit) and, at exactly the limit, its rate (c_dot < 0: the angle grows). 1 if the
+ * flag changed. */
+static int joint_flag(int *flag, double c, double c_dot, double cos_max) {
+    if (!*flag && (c < cos_max || (c == cos_max && c_dot < 0))) {
+        *flag = 1;
+        return 1;
+    }
+    if (*flag && (c > cos_max || (c == cos_max && c_dot > 0))) {
+        *flag = 0;
+        return 1;
+    }
+    return 0;
+}
+
+int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G, double x[SP_NSTATES],
+                    const SP_JointKin *jk, SP_Modes *M, SP_ModeChange changes[SP_MAX_CHANGES],
+                    int *states_changed) {
     const double stroke = P->d_max - P->d_min;
     int n = 0;
+    /* 3. the joints' flags (jointModel = stops): they depend on the pose alone, change no state and
+     * no applied force, so they are decided once, before the sweeps */
+    if (IP->jointModel == SP_JOINT_STOPS && jk) {
+        for (int i = 0; i < SP_NLEGS; i++) { /* without the rates a tie changes nothing */
+            const double cAd = jk->has_rates ? jk->c_A_dot[i] : 0.0, cBd = jk->has_rates ? jk->c_B_dot[i] : 0.0;
+            if (joint_flag(&M->joint_A[i], jk->c_A[i], cAd, G->cos_max[0]))
+                record(changes, n++, i, M->joint_A[i] ? SP_EV_JOINT_A_ON : SP_EV_JOINT_A_OFF, acos(fmin(1.0, fmax(-1.0, jk->c_A[i]))));
+            if (joint_flag(&M->joint_B[i], jk->c_B[i], cBd, G->cos_max[1]))
+                record(changes, n++, i, M->joint_B[i] ? SP_EV_JOINT_B_ON : SP_EV_JOINT_B_OFF, acos(fmin(1.0, fmax(-1.0, jk->c_B[i]))));
+        }
+    }
     for (int sweep = 0; sweep < 10; sweep++) {
         int changed = 0;
         for (int i = 0; i < SP_NLEGS; i++) {
@@ -567,7 +602,8 @@ int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTA
     return n;
 }
 
-void sp_initial_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M) {
+void sp_initial_modes(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G, double x[SP_NSTATES],
+                      const SP_JointKin *jk, SP_Modes *M) {
     SP_ModeChange changes[SP_MAX_CHANGES];
     int states_changed = 0;
     memset(M, 0, sizeof *M); /* stuck, no contact */
@@ -575,7 +611,121 @@ void sp_initial_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NS
         double v = x[SP_IDX(i, SP_K_X_POS_DOT)];
         if (v != 0) M->slip[i] = v > 0 ? 1 : -1;
     }
-    sp_update_modes(P, IP, x, M, changes, &states_changed);
+    sp_update_modes(P, IP, G, x, jk, M, changes, &states_changed);
+}
+
+/* ---- joint stops (docs/model.md 6.1) ----------------------------------------------------- */
+
+/* The joints' cosines at the kinematics K (the indicators need only these). */
+static void joint_cosines_of(const SP_Kin *K, SP_JointKin *jk) {
+    const double nB[3] = {K->R[0][2], K->R[1][2], K->R[2][2]}; /* n_B = R e_z */
+    for (int i = 0; i < SP_NLEGS; i++) {
+        jk->c_A[i] = K->s[i][2];
+        jk->c_B[i] = sp_dot(K->s[i], nB);
+    }
+    jk->has_rates = 0;
+}
+
+/* ... and their rates at the twist t = (v, omega) and leg lengths d. */
+static void joint_rates_of(const SP_Kin *K, const double d[SP_NLEGS], const double t[6], SP_JointKin *jk) {
+    const double *v = t, *w = t + 3;
+    const double nB[3] = {K->R[0][2], K->R[1][2], K->R[2][2]};
+    double wnB[3];
+    sp_cross(w, nB, wnB);
+    for (int i = 0; i < SP_NLEGS; i++) {
+        const double *s = K->s[i];
+        double wRb[3], u[3], s_dot[3];
+        sp_cross(w, K->Rb[i], wRb);
+        for (int c = 0; c < 3; c++) u[c] = v[c] + wRb[c]; /* the velocity of B_i */
+        const double su = sp_dot(s, u);
+        for (int c = 0; c < 3; c++) s_dot[c] = (u[c] - su * s[c]) / d[i];
+        jk->c_A_dot[i] = s_dot[2];
+        jk->c_B_dot[i] = sp_dot(s_dot, nB) + sp_dot(s, wnB);
+    }
+    jk->has_rates = 1;
+}
+
+static void joint_kin_of(const SP_Kin *K, const double d[SP_NLEGS], const double t[6], SP_JointKin *jk) {
+    joint_cosines_of(K, jk);
+    joint_rates_of(K, d, t, jk);
+}
+
+SP_Status sp_joint_cosines(const SP_Params *P, const SP_Geometry *G, const double x[SP_NSTATES], SP_FKCache *cache,
+                           SP_JointKin *jk, SP_Msg *msg) {
+    double d[SP_NLEGS], pose[6];
+    int it = 0;
+    for (int i = 0; i < SP_NLEGS; i++) d[i] = x[SP_IDX(i, SP_K_D)];
+    SP_Kin K;
+    SP_Status st = sp_fk_memo(G, d, cache->valid ? cache->pose : P->pose0, pose, &K, &it, cache->tight, &cache->memo, msg);
+    if (st != SP_OK) return st;
+    memcpy(cache->pose, pose, sizeof pose);
+    cache->valid = 1;
+    joint_cosines_of(&K, jk);
+    return SP_OK;
+}
+
+SP_Status sp_joint_kin(const SP_Params *P, const SP_Geometry *G, const double x[SP_NSTATES], SP_FKCache *cache,
+                       SP_JointKin *jk, SP_Msg *msg) {
+    double d[SP_NLEGS], t[6], pose[6], LU[6][6];
+    int piv[6], it = 0;
+    for (int i = 0; i < SP_NLEGS; i++) {
+        d[i] = x[SP_IDX(i, SP_K_D)];
+        t[i] = x[SP_IDX(i, SP_K_D_DOT)];
+    }
+    SP_Kin K;
+    SP_Status st = sp_fk_memo(G, d, cache->valid ? cache->pose : P->pose0, pose, &K, &it, cache->tight, &cache->memo, msg);
+    if (st != SP_OK) return st;
+    memcpy(cache->pose, pose, sizeof pose);
+    cache->valid = 1;
+    memcpy(LU, K.J, sizeof LU);
+    if (sp_lu6(LU, piv, 1e-12) != 0) {
+        set_msg(msg, "the Jacobian is singular at pose (%g, %g, %g, %g, %g, %g)", pose[0], pose[1], pose[2], pose[3],
+                pose[4], pose[5]);
+        return SP_SINGULAR;
+    }
+    sp_fk_memo_set(&cache->memo, pose, &K, LU, piv);
+    sp_lu6_solve(LU, piv, t); /* t = J^-1 d_dot (eq. 25) */
+    joint_kin_of(&K, d, t, jk);
+    return SP_OK;
+}
+
+/* One joint's stop: tau = max(0, k e + c e_dot), e = acos(c_J) - theta_max, and its moment on the
+ * leg tau (s x n) / |s x n| into Mv. Returns tau (0 if |s x n| = 0: the leg on the joint's axis,
+ * which a contact at theta_max in (0, pi) cannot be). */
+static double joint_stop(const SP_Params *P, const double s[3], const double n[3], double c, double c_dot,
+                         double theta_max, double Mv[3]) {
+    double e_ax[3];
+    sp_cross(s, n, e_ax);
+    const double sn = sqrt(sp_dot(e_ax, e_ax)); /* sin(theta) */
+    if (!(sn > 0)) return 0.0;
+    const double e = acos(c > 1 ? 1 : (c < -1 ? -1 : c)) - theta_max, e_dot = -c_dot / sn;
+    const double tau = fmax(0.0, P->k_joint * e + P->c_joint * e_dot);
+    for (int k = 0; k < 3; k++) Mv[k] += tau * e_ax[k] / sn;
+    return tau;
+}
+
+void sp_joint_stops(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M, const SP_Kin *K,
+                    const double d[SP_NLEGS], const SP_JointKin *jk, double W[6], double M_A[SP_NLEGS],
+                    double M_B[SP_NLEGS]) {
+    static const double nA[3] = {0.0, 0.0, 1.0};
+    const double nB[3] = {K->R[0][2], K->R[1][2], K->R[2][2]};
+    for (int i = 0; i < SP_NLEGS; i++) {
+        M_A[i] = M_B[i] = 0.0;
+        if (IP->jointModel != SP_JOINT_STOPS || !(M->joint_A[i] || M->joint_B[i])) continue;
+        double MA[3] = {0, 0, 0}, MB[3] = {0, 0, 0}, Ml[3], f[3], m[3];
+        if (M->joint_A[i]) M_A[i] = joint_stop(P, K->s[i], nA, jk->c_A[i], jk->c_A_dot[i], P->theta_A_max, MA);
+        if (M->joint_B[i]) M_B[i] = joint_stop(P, K->s[i], nB, jk->c_B[i], jk->c_B_dot[i], P->theta_B_max, MB);
+        /* the massless leg balances M = M_A + M_B by (D x M) / d^2 from the platform at B_i: the
+         * platform gets f = (M x s) / d there and the couple -M_B */
+        for (int c = 0; c < 3; c++) Ml[c] = MA[c] + MB[c];
+        sp_cross(Ml, K->s[i], f);
+        for (int c = 0; c < 3; c++) f[c] /= d[i];
+        sp_cross(K->Rb[i], f, m);
+        for (int c = 0; c < 3; c++) {
+            W[c] += f[c];
+            W[3 + c] += m[c] - MB[c];
+        }
+    }
 }
 
 /* ---- platform --------------------------------------------------------------------------- */
@@ -592,7 +742,7 @@ static void load_wrench(const SP_Params *P, const SP_Inputs *in, const double R[
     }
 }
 
-SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
+SP_Status sp_initial_state(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G, const SP_Inputs *in,
                            double x[SP_NSTATES], SP_FKCache *cache, SP_Msg *msg) {
     /* docs/model.md section 10: at rest at pose0, static equilibrium with u = 0. */
     SP_Kin K;
@@ -600,6 +750,19 @@ SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_In
     double W[6], r_c[3], JT[6][6], F[6];
     int piv[6];
     load_wrench(P, in, K.R, W, r_c);
+    if (IP->jointModel == SP_JOINT_STOPS) { /* + the stops of the joints pose0 puts beyond their limits, at rest */
+        SP_JointKin jk;
+        SP_Modes M0;
+        const double t0[6] = {0, 0, 0, 0, 0, 0};
+        double M_A[SP_NLEGS], M_B[SP_NLEGS];
+        memset(&M0, 0, sizeof M0);
+        joint_kin_of(&K, K.d, t0, &jk);
+        for (int i = 0; i < SP_NLEGS; i++) {
+            M0.joint_A[i] = jk.c_A[i] < G->cos_max[0];
+            M0.joint_B[i] = jk.c_B[i] < G->cos_max[1];
+        }
+        sp_joint_stops(P, IP, &M0, &K, K.d, &jk, W, M_A, M_B);
+    }
     for (int r = 0; r < 6; r++)
         for (int c = 0; c < 6; c++) JT[r][c] = K.J[c][r];
     if (sp_lu6(JT, piv, 1e-12) != 0) {
@@ -641,11 +804,24 @@ SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_In
     return SP_OK;
 }
 
-void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M,
-                   const double x[SP_NSTATES], double z[SP_NEVENTS]) {
-    /* event indicators (7.3), positive while the mode holds: functions of the state and the
-     * modes only (the applied force needs no kinematics), so root finding skips the forward
-     * kinematics of a full evaluation */
+void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G, const SP_Modes *M,
+                   const double x[SP_NSTATES], const SP_JointKin *jk, double z[SP_NEVENTS]) {
+    /* event indicators (7.3), positive while the mode holds: the friction, end-stop and domain
+     * ones are functions of the state and the modes only (the applied force needs no kinematics);
+     * the joints' need the pose, which the caller has (jk) */
+    double *zj = z + SP_EV_JOINT0;
+    if (IP->jointModel != SP_JOINT_STOPS || !jk) {
+        /* free joints: no events; the stops without their kinematics: not computable (NaN, which
+         * sp_check_indicators reports) */
+        const double v = IP->jointModel != SP_JOINT_STOPS ? 1.0 : NAN;
+        for (int k = 0; k < 2 * SP_NLEGS; k++) zj[k] = v;
+    } else {
+        for (int i = 0; i < SP_NLEGS; i++) { /* + beyond the limit in contact, - out of it */
+            const double a = jk->c_A[i] - G->cos_max[0], b = jk->c_B[i] - G->cos_max[1];
+            zj[2 * i] = M->joint_A[i] ? -a : a;
+            zj[2 * i + 1] = M->joint_B[i] ? -b : b;
+        }
+    }
     const double stroke = P->d_max - P->d_min;
     for (int i = 0; i < SP_NLEGS; i++) {
         double xp = x[SP_IDX(i, SP_K_X_POS)];
@@ -708,6 +884,13 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
     memcpy(t, d_dot, sizeof t);
     sp_lu6_solve(LU, piv, t);
     const double *v = t, *w = t + 3;
+    /* the joints' cosines (the indicators), and their rates where a stop's damper needs them (6.1) */
+    int joint_contact = 0;
+    joint_cosines_of(&K, &ev->jk);
+    if (IP->jointModel == SP_JOINT_STOPS) {
+        for (int i = 0; i < SP_NLEGS; i++) joint_contact |= M->joint_A[i] | M->joint_B[i];
+        if (joint_contact) joint_rates_of(&K, d, t, &ev->jk);
+    }
 
     /* Legs: pneumatics (eqs. 53-54, 60), rod force, friction (eqs. 48-52), piston (eq. 55). */
     double mdot_supply = 0.0;
@@ -770,6 +953,13 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
     load_wrench(P, in, K.R, W, r_c);
     for (int i = 0; i < SP_NLEGS; i++) /* + J^T F (eq. 42) */
         for (int c = 0; c < 6; c++) W[c] += K.J[i][c] * ev->out.F[i];
+    /* + the joint stops' wrench (6.1; nothing out of contact) */
+    if (joint_contact) {
+        sp_joint_stops(P, IP, M, &K, d, &ev->jk, W, ev->out.M_A, ev->out.M_B);
+    } else {
+        memset(ev->out.M_A, 0, sizeof ev->out.M_A);
+        memset(ev->out.M_B, 0, sizeof ev->out.M_B);
+    }
     /* The mass matrix [[m I, -m [r_c]x], [m [r_c]x, I_c - m [r_c]x^2]] (I_c = R I R^T about the
      * c.g.) has the Schur complement I_c, so the accelerations follow in closed form:
      * w_dot = I_c^-1 (b_M - r_c x b_F) with I_c^-1 = R I^-1 R^T, and v_dot = b_F / m + r_c x w_dot
@@ -816,7 +1006,7 @@ static SP_Status eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geome
             sp_dot(K.s[i], ai) + (sp_dot(ui, ui) - d_dot[i] * d_dot[i]) / d[i];
     }
 
-    if (full) sp_indicators(P, IP, M, x, ev->z);
+    if (full) sp_indicators(P, IP, G, M, x, &ev->jk, ev->z);
     memcpy(ev->out.pose, pose, sizeof pose);
     memcpy(ev->out.vel, v, 3 * sizeof(double));
     memcpy(ev->out.omega, w, 3 * sizeof(double));
@@ -844,7 +1034,7 @@ SP_Status sp_eval_complete(const SP_Params *P, const SP_IntParams *IP, const SP_
     SP_Kin K;
     sp_ik(G, ev->out.pose, &K); /* the pose's kinematics, as forward kinematics returned them */
     sp_joint_angles(&K, ev->out.theta_A, ev->out.theta_B);
-    sp_indicators(P, IP, M, x, ev->z);
+    sp_indicators(P, IP, G, M, x, &ev->jk, ev->z);
     return sp_check_indicators(ev->z, msg);
 }
 
@@ -862,6 +1052,10 @@ int sp_check_modes(const SP_Modes *M, SP_Msg *msg) {
         }
         if (!(M->lower[i] == 0 || M->lower[i] == 1) || !(M->upper[i] == 0 || M->upper[i] == 1)) {
             set_msg(msg, "end-stop contact flags of leg %d are %d, %d, not 0 or 1", i + 1, M->lower[i], M->upper[i]);
+            return -1;
+        }
+        if (!(M->joint_A[i] == 0 || M->joint_A[i] == 1) || !(M->joint_B[i] == 0 || M->joint_B[i] == 1)) {
+            set_msg(msg, "joint-stop contact flags of leg %d are %d, %d, not 0 or 1", i + 1, M->joint_A[i], M->joint_B[i]);
             return -1;
         }
     }
@@ -895,6 +1089,22 @@ double sp_time_scale(const SP_Params *P, const char **which) {
         if (t_pl < tau) {
             tau = t_pl;
             w = "the platform on the rods, sqrt(min(m, min(I_xx, I_yy, I_zz) / r_B^2) / (6 k_rod))";
+        }
+    }
+    /* platform on the joint stops (6.1): each stop is a transverse spring k_joint / d^2 (and damper
+     * c_joint / d^2) at its joint, d at least d_lo; twelve of them, the platform's m_eff as above */
+    if (P->k_joint > 0 || P->c_joint > 0) {
+        const double d_lo = P->d_min - SP_D_MARGIN * (P->d_max - P->d_min);
+        double I_min = fmin(P->I_xx, fmin(P->I_yy, P->I_zz));
+        double m_eff = fmin(P->m, I_min / (P->r_B * P->r_B));
+        double k_t = 2 * SP_NLEGS * P->k_joint / (d_lo * d_lo), c_t = 2 * SP_NLEGS * P->c_joint / (d_lo * d_lo);
+        if (k_t > 0 && sqrt(m_eff / k_t) < tau) {
+            tau = sqrt(m_eff / k_t);
+            w = "the platform on the twelve joint stops, sqrt(m_eff / (12 k_joint / d_lo^2))";
+        }
+        if (c_t > 0 && m_eff / c_t < tau) {
+            tau = m_eff / c_t;
+            w = "the platform's damping time on the joint stops, m_eff / (12 c_joint / d_lo^2)";
         }
     }
     if (which) *which = w;

@@ -19,8 +19,10 @@
 #define SP_NLEGS 6
 #define SP_NPL (SP_NPNEU + 4) /* states per leg: the pneumatic ones, x_pos, x_pos_dot, d, d_dot */
 #define SP_NSTATES (SP_NLEGS * SP_NPL) /* 30 (default), 36 (two-chamber) */
-#define SP_NEVENTS 19 /* per leg: friction, lower end stop, upper end stop; then the domain (docs/model.md 7.3) */
+#define SP_NEVENTS 31 /* per leg: friction, lower end stop, upper end stop; then the domain; then per leg the
+                        base and the platform joint's stop (docs/model.md 7.3) */
 #define SP_EV_DOMAIN 18 /* index of the domain indicator z_dom */
+#define SP_EV_JOINT0 19 /* index of leg 1's base-joint indicator: 19 + 2 i + (0: base, 1: platform) */
 
 /* State index of quantity k (SP_K_*) of leg i (0-based), docs/model.md section 9. */
 #define SP_IDX(i, k) (SP_NPL * (i) + (k))
@@ -41,32 +43,38 @@ typedef struct {
     double theta_A_max, theta_B_max;            /* joint limits, eqs. 5, 9 */
     double pose0[6];                            /* initial pose x, y, z, alpha, beta, gamma */
     double p_s, p_atm, C_v, b_cr, r_lam, rho_0, T_0; /* valve, ISO 6358 (docs/model.md 8.1-8.2) */
+    double k_joint, c_joint;                    /* joint stops' stiffness and damping (docs/model.md 6.1) */
 } SP_Params;
 
 /* Integer parameters of modelDescription.xml (checked like SP_Params). */
 typedef struct {
     int frictionModel; /* SP_FRICTION_SMOOTH or SP_FRICTION_STICK_SLIP */
     int valveModel;    /* SP_VALVE_PAPER or SP_VALVE_PHYSICAL */
+    int jointModel;    /* SP_JOINT_FREE or SP_JOINT_STOPS */
 } SP_IntParams;
 enum { SP_FRICTION_SMOOTH = 1, SP_FRICTION_STICK_SLIP = 2 };
 enum { SP_VALVE_PAPER = 1, SP_VALVE_PHYSICAL = 2 };
+enum { SP_JOINT_FREE = 1, SP_JOINT_STOPS = 2 };
 
 /* Discrete state of the hybrid model (docs/model.md section 7). */
 typedef struct {
     int slip[SP_NLEGS];  /* 0: stuck, +1: slipping forwards, -1: slipping backwards */
     int lower[SP_NLEGS]; /* in contact with the lower end stop (x_pos < 0) */
     int upper[SP_NLEGS]; /* in contact with the upper end stop (x_pos > stroke) */
+    int joint_A[SP_NLEGS]; /* the base joint in contact with its stop (theta_A > theta_A_max; 6.1) */
+    int joint_B[SP_NLEGS]; /* the platform joint in contact with its stop (theta_B > theta_B_max) */
 } SP_Modes;
 
 /* One mode change at an event, for the log. */
 typedef enum {
     SP_EV_STICK, SP_EV_BREAKAWAY, SP_EV_REVERSAL,
-    SP_EV_LOWER_ON, SP_EV_LOWER_OFF, SP_EV_UPPER_ON, SP_EV_UPPER_OFF
+    SP_EV_LOWER_ON, SP_EV_LOWER_OFF, SP_EV_UPPER_ON, SP_EV_UPPER_OFF,
+    SP_EV_JOINT_A_ON, SP_EV_JOINT_A_OFF, SP_EV_JOINT_B_ON, SP_EV_JOINT_B_OFF
 } SP_EventKind;
 typedef struct {
     int leg;
     SP_EventKind kind;
-    double F_app; /* applied force at the change [N] */
+    double F_app; /* applied force at the change [N]; a joint's change: its angle [rad] */
 } SP_ModeChange;
 #define SP_MAX_CHANGES 64
 
@@ -85,12 +93,14 @@ typedef struct {
     double F_fr[SP_NLEGS]; /* friction force on the piston, opposing positive x_pos_dot */
     double mdot_p[SP_NLEGS], mdot_n[SP_NLEGS]; /* valve mass flow into chamber p, n [kg/s] */
     double mdot_supply;    /* total mass flow drawn from the supply [kg/s] */
+    double M_A[SP_NLEGS], M_B[SP_NLEGS]; /* the joint stops' moments tau_A, tau_B (6.1) [N.m] */
 } SP_Outputs;
 
 /* Joint positions from the parameters (eqs. 2-8). */
 typedef struct {
     double a[SP_NLEGS][3]; /* base joints A_i, base frame */
     double b[SP_NLEGS][3]; /* platform joints B_i, platform frame */
+    double cos_max[2];     /* cos(theta_A_max), cos(theta_B_max): the joint stops' indicators (6.1) */
 } SP_Geometry;
 
 /* Inverse kinematics of one pose (eqs. 10-15, 25). */
@@ -101,6 +111,14 @@ typedef struct {
     double s[SP_NLEGS][3];  /* unit leg vectors A_i -> B_i */
     double J[6][6];         /* rows [s_i^T, ((R b_i) x s_i)^T] */
 } SP_Kin;
+
+/* The joints' cosines c_A = s.n_A, c_B = s.n_B of a pose and their rates (docs/model.md 6.1): the
+ * joint-stop indicators and the event handling need them, the contact law their angles. */
+typedef struct {
+    double c_A[SP_NLEGS], c_B[SP_NLEGS];
+    double c_A_dot[SP_NLEGS], c_B_dot[SP_NLEGS]; /* valid if has_rates */
+    int has_rates; /* an evaluation computes the rates only where a joint is in contact */
+} SP_JointKin;
 
 typedef enum {
     SP_OK = 0,
@@ -146,6 +164,7 @@ typedef struct {
     double x_pos_ddot[SP_NLEGS];
     double F_app[SP_NLEGS]; /* applied force on each piston at zero piston velocity (7.1) */
     double z[SP_NEVENTS];   /* event indicators (7.3) */
+    SP_JointKin jk;         /* the joints' cosines and rates at the evaluation's pose and twist (6.1) */
     int fk_iterations;
 } SP_Eval;
 
@@ -176,15 +195,36 @@ SP_Status sp_check_int_params(const SP_IntParams *IP, SP_Msg *msg);
 /* Is M a discrete state of the hybrid model (piston modes -1, 0, +1; contact flags 0, 1)? 0 if
  * so, else -1 and msg names the first leg that fails. */
 int sp_check_modes(const SP_Modes *M, SP_Msg *msg);
-SP_Status sp_initial_state(const SP_Params *P, const SP_Geometry *G, const SP_Inputs *in,
+/* The state at rest at pose0 in static equilibrium (docs/model.md 10), with the joint stops'
+ * wrench there when jointModel = stops and pose0 puts a joint beyond its limit. */
+SP_Status sp_initial_state(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G, const SP_Inputs *in,
                            double x[SP_NSTATES], SP_FKCache *cache, SP_Msg *msg);
-/* Modes at the start: contact flags from the positions, pistons stuck where the force allows. */
-void sp_initial_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M);
+/* Modes at the start: contact flags from the positions, pistons stuck where the force allows,
+ * joints in contact where jk (x's joint kinematics, sp_joint_kin; NULL: jointModel = free) puts
+ * them beyond their limits. */
+void sp_initial_modes(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G, double x[SP_NSTATES],
+                      const SP_JointKin *jk, SP_Modes *M);
 /* Event handling of docs/model.md 7.4: updates the modes (and x_pos_dot where a piston stops),
  * records the changes and sets *states_changed when x was modified. Returns the number of
  * changes. */
-int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, double x[SP_NSTATES], SP_Modes *M,
-                    SP_ModeChange changes[SP_MAX_CHANGES], int *states_changed);
+int sp_update_modes(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G, double x[SP_NSTATES],
+                    const SP_JointKin *jk, SP_Modes *M, SP_ModeChange changes[SP_MAX_CHANGES],
+                    int *states_changed);
+/* The joints' cosines and rates of the state x (docs/model.md 6.1): forward kinematics warm-started
+ * from cache (which it updates, as sp_eval does: pass a copy to leave the caller's warm start as it
+ * is) and the twist t = J^-1 d_dot. */
+SP_Status sp_joint_kin(const SP_Params *P, const SP_Geometry *G, const double x[SP_NSTATES], SP_FKCache *cache,
+                       SP_JointKin *jk, SP_Msg *msg);
+/* The joints' cosines alone (no rates: what the indicators need) of the state x, forward
+ * kinematics as sp_joint_kin's. */
+SP_Status sp_joint_cosines(const SP_Params *P, const SP_Geometry *G, const double x[SP_NSTATES], SP_FKCache *cache,
+                           SP_JointKin *jk, SP_Msg *msg);
+/* The joint stops' wrench on the platform at its reference point, added to W (docs/model.md 6.1),
+ * and their moments tau_A, tau_B (0 out of contact or with jointModel = free), for the kinematics
+ * K of leg lengths d and the joints' kinematics jk. */
+void sp_joint_stops(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M, const SP_Kin *K,
+                    const double d[SP_NLEGS], const SP_JointKin *jk, double W[6], double M_A[SP_NLEGS],
+                    double M_B[SP_NLEGS]);
 /* Valve mass flows into chamber p and n for command u at chamber pressures p_p, p_n
  * (docs/model.md 8.1-8.2; valveModel 1: the paper's ideal source); *mdot_s: drawn from the supply. */
 void sp_valve_flows(const SP_Params *P, const SP_IntParams *IP, double u, double p_p, double p_n,
@@ -201,10 +241,11 @@ void sp_domain_reason(const SP_Params *P, const SP_IntParams *IP, const double x
  * p_m is not the mean of p_s and p_atm or a leg needs more than the valve can hold. */
 int sp_envelope_warning(const SP_Params *P, const SP_IntParams *IP, const double x[SP_NSTATES],
                         SP_Msg *msg);
-/* Event indicators (7.3) from the state and the modes alone, without kinematics: the values
- * sp_eval writes into ev->z (root finding calls this, not sp_eval). */
-void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Modes *M,
-                   const double x[SP_NSTATES], double z[SP_NEVENTS]);
+/* Event indicators (7.3) from the state, the modes and the joints' cosines jk (sp_joint_kin, or
+ * an evaluation's ev->jk; NULL is allowed with jointModel = free only, else the joint indicators
+ * are NaN): the values sp_eval writes into ev->z (root finding calls this, not sp_eval). */
+void sp_indicators(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G, const SP_Modes *M,
+                   const double x[SP_NSTATES], const SP_JointKin *jk, double z[SP_NEVENTS]);
 /* SP_OK if every indicator is finite, else SP_DOMAIN with a message naming the first one. */
 SP_Status sp_check_indicators(const double z[SP_NEVENTS], SP_Msg *msg);
 SP_Status sp_eval(const SP_Params *P, const SP_IntParams *IP, const SP_Geometry *G,

@@ -9,7 +9,7 @@
   license="BSD-2-Clause"
   generationTool="hand-maintained"
   variableNamingConvention="structured"
-  numberOfEventIndicators="19">
+  numberOfEventIndicators="31">
   <ModelExchange
     modelIdentifier="StewartPneumatic"
     canNotUseMemoryManagementFunctions="true"
@@ -53,6 +53,8 @@
     <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>
     <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
     <Unit name="N.s/m"><BaseUnit kg="1" s="-1"/></Unit>
+    <Unit name="N.m/rad"><BaseUnit kg="1" m="2" s="-2" rad="-1"/><DisplayUnit name="N.m/deg" factor="0.017453292519943295"/></Unit>
+    <Unit name="N.m.s/rad"><BaseUnit kg="1" m="2" s="-1" rad="-1"/><DisplayUnit name="N.m.s/deg" factor="0.017453292519943295"/></Unit>
     <Unit name="N/m"><BaseUnit kg="1" s="-2"/></Unit>
     <Unit name="Pa"><BaseUnit kg="1" m="-1" s="-2"/><DisplayUnit name="bar" factor="1e-05"/></Unit>
     <Unit name="Pa/s"><BaseUnit kg="1" m="-1" s="-3"/></Unit>
@@ -868,6 +870,66 @@
     <ScalarVariable name="cs.methodNumber" valueReference="354" description="Co-Simulation: cs.method as an Integer (1 auto, 2 explicit, 3 implicit, 4 bdf), for masters that ignore Enumeration variables (libcosim); setting either sets both" causality="parameter" variability="tunable" initial="exact">
       <Integer start="1" min="1" max="4"/>
     </ScalarVariable>
+    <!-- index 195 -->
+    <ScalarVariable name="k_joint" valueReference="343" description="Stiffness of a joint's cone-limit stop, on the excess angle beyond theta_A_max or theta_B_max (docs/model.md 6.1; 5.73e5 N.m/rad = 1e4 N.m/deg)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m/rad" start="572957.7951308232"/>
+    </ScalarVariable>
+    <!-- index 196 -->
+    <ScalarVariable name="c_joint" valueReference="344" description="Damping of a joint's cone-limit stop, on the excess angle's rate (docs/model.md 6.1; 573 N.m.s/rad = 10 N.m/(deg/s))" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" start="572.9577951308232"/>
+    </ScalarVariable>
+    <!-- index 197 -->
+    <ScalarVariable name="jointModel" valueReference="345" description="Joint limits: 1 = free (theta_A_max, theta_B_max only warned about), 2 = cone-limit stops at each joint, a compliant contact with state events (docs/model.md 6.1)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" max="2" start="2"/>
+    </ScalarVariable>
+    <!-- index 198 -->
+    <ScalarVariable name="leg[1].M_A" valueReference="280" description="Moment of the base joint's stop on leg 1 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_A_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 199 -->
+    <ScalarVariable name="leg[1].M_B" valueReference="290" description="Moment of the platform joint's stop on leg 1 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_B_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 200 -->
+    <ScalarVariable name="leg[2].M_A" valueReference="281" description="Moment of the base joint's stop on leg 2 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_A_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 201 -->
+    <ScalarVariable name="leg[2].M_B" valueReference="291" description="Moment of the platform joint's stop on leg 2 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_B_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 202 -->
+    <ScalarVariable name="leg[3].M_A" valueReference="282" description="Moment of the base joint's stop on leg 3 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_A_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 203 -->
+    <ScalarVariable name="leg[3].M_B" valueReference="292" description="Moment of the platform joint's stop on leg 3 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_B_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 204 -->
+    <ScalarVariable name="leg[4].M_A" valueReference="283" description="Moment of the base joint's stop on leg 4 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_A_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 205 -->
+    <ScalarVariable name="leg[4].M_B" valueReference="293" description="Moment of the platform joint's stop on leg 4 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_B_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 206 -->
+    <ScalarVariable name="leg[5].M_A" valueReference="284" description="Moment of the base joint's stop on leg 5 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_A_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 207 -->
+    <ScalarVariable name="leg[5].M_B" valueReference="294" description="Moment of the platform joint's stop on leg 5 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_B_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 208 -->
+    <ScalarVariable name="leg[6].M_A" valueReference="285" description="Moment of the base joint's stop on leg 6 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_A_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 209 -->
+    <ScalarVariable name="leg[6].M_B" valueReference="295" description="Moment of the platform joint's stop on leg 6 (docs/model.md 6.1): k_joint e + c_joint e_dot on the excess angle beyond theta_B_max, 0 out of contact" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -944,6 +1006,18 @@
       <Unknown index="190" dependencies="6 63" dependenciesKind="dependent dependent"/>
       <Unknown index="191" dependencies="6 63" dependenciesKind="dependent dependent"/>
       <Unknown index="192" dependencies="1 2 3 4 5 6 13 23 33 43 53 63" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="198" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="199" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="200" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="201" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="202" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="203" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="204" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="205" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="206" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="207" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="208" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="209" dependencies="16 17 26 27 36 37 46 47 56 57 66 67" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
     </Outputs>
     <Derivatives>
       <Unknown index="18" dependencies="1 13 14 15" dependenciesKind="dependent dependent dependent dependent"/>
@@ -1105,6 +1179,18 @@
       <Unknown index="190"/>
       <Unknown index="191"/>
       <Unknown index="192"/>
+      <Unknown index="198"/>
+      <Unknown index="199"/>
+      <Unknown index="200"/>
+      <Unknown index="201"/>
+      <Unknown index="202"/>
+      <Unknown index="203"/>
+      <Unknown index="204"/>
+      <Unknown index="205"/>
+      <Unknown index="206"/>
+      <Unknown index="207"/>
+      <Unknown index="208"/>
+      <Unknown index="209"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -1,6 +1,6 @@
 """Measure the reference's accuracy figures quoted in docs/reference.md.
 
-    cd /work/main && .venv/bin/python -m reference.accuracy            # quick figures (~10 s)
+    cd /work/main && .venv/bin/python -m reference.accuracy            # quick figures (~3 s)
     cd /work/main && .venv/bin/python -m reference.accuracy --sim      # + simulation figures (~2 min)
     cd /work/main && .venv/bin/python -m reference.accuracy --hybrid   # + hybrid-model figures (~1 min)
 """
@@ -10,10 +10,13 @@ import time
 import numpy as np
 
 from . import dynamics, legs, paper
-from .kinematics import fk, ik, jacobian, jacobian_q, rotation
-from .model import derivatives, initial_state
+from .hybrid import SMOOTH, Modes
+from .kinematics import (_cosine_gradients_cs_batch, _joint_cosine_gradients_closed,
+                         _joint_cosine_gradients_loop, fk, geometry, ik, jacobian, jacobian_q,
+                         joint_cosine_gradients, rotation)
+from .model import _rhs, _rhs_batch, derivatives, initial_state
 from .params import load_params, state_nominals
-from .simulation import simulate
+from .simulation import _WarmStart, simulate
 
 H = 1e-20
 
@@ -110,6 +113,56 @@ def quick():
           f"{np.abs(ours - eq33).max():.3f} kg m^2 (|M| ~ {np.abs(ours).max():.2f})")
 
 
+def joint_stop_checks():
+    """The joint stops' numerics (docs/reference.md, *The joint stops*): the complex-step cosine
+    gradients against their closed form, and the batched evaluations (the three collocation
+    points of a Newton iteration side by side, solvers.RadauFloor) against single ones, which
+    must agree bit for bit."""
+    rng = np.random.default_rng(28)
+    P = load_params(frictionModel=1)
+    a, bB = geometry(P)
+    rel = 0.0
+    same_loop = same_batch = True
+    for _ in range(200):
+        q = np.r_[_pose(rng)[:3], rng.uniform(-0.4, 0.4, 3)]
+        cs = joint_cosine_gradients(P, q)
+        cl = _joint_cosine_gradients_closed(P, q)
+        rel = max(rel, max(np.abs(x - y).max() / np.abs(y).max() for x, y in zip(cs[2:], cl[2:])))
+        same_loop &= all(np.array_equal(x, y) for x, y in zip(cs, _joint_cosine_gradients_loop(P, q)))
+        g3 = _cosine_gradients_cs_batch(a, bB, np.array([q, q + 1e-3, q - 2e-3]))
+        same_batch &= np.array_equal(g3[0], np.stack(cs[2:]))
+    print(f"joint cosine gradients, 200 poses: complex step vs closed form max relative diff "
+          f"{rel:.1e}; batch of six complex steps == loop over them: {same_loop}; "
+          f"batch of poses == single: {same_batch}")
+    # the batched right-hand side vs single calls, at random states beyond the limits
+    bad = 0
+    for _ in range(50):
+        q0 = np.r_[_pose(rng)[:3], rng.uniform(-0.3, 0.3, 3)]
+        Y = []
+        for _ in range(3):
+            q = q0 + rng.normal(size=6) * 1e-3
+            X = np.zeros((6, 5))
+            X[:, 3] = ik(P, q)[0]
+            X[:, 1] = X[:, 3] - P["d_min"] + rng.normal(size=6) * 1e-5
+            X[:, 4] = jacobian_q(P, q) @ (rng.normal(size=6) * 0.05)
+            X[:, 0] = rng.normal(size=6) * 1e4
+            X[:, 2] = rng.normal(size=6) * 0.02
+            Y.append(X.reshape(-1))
+        Y = np.array(Y)
+        m = Modes(np.full(6, SMOOTH), np.zeros(6), np.zeros(6), rng.random(6) < 0.5, rng.random(6) < 0.5)
+        u, Fe, Me = rng.uniform(-2, 2, 6), rng.normal(size=3) * 50, rng.normal(size=3) * 10
+        w1, w2 = _WarmStart(slice(3, None, 5)), _WarmStart(slice(3, None, 5))
+        single = []
+        for y in Y:
+            dx, q, Jq = _rhs(P, y, u, Fe, Me, w1.guess(y), m)
+            w1.remember(y, q, Jq)
+            single.append(dx)
+        batch, _ = _rhs_batch(P, Y, u, Fe, Me, w2, m)
+        bad += int(not np.array_equal(np.array(single), batch))
+    print(f"batched right-hand side (3 states, joint stops in contact, valves open) vs single "
+          f"calls, 50 cases: {bad} differ in any bit")
+
+
 def sims():
     p = load_params()
     nom = np.asarray(state_nominals())
@@ -199,6 +252,7 @@ if __name__ == "__main__":
     ap.add_argument("--hybrid", action="store_true")
     args = ap.parse_args()
     quick()
+    joint_stop_checks()
     if args.sim:
         sims()
     if args.hybrid:

@@ -65,6 +65,8 @@ def pressure_rate(params, p_d, x_pos, x_pos_dot, u):
     if valve.valve_model(params) == valve.PAPER:
         return (-g1 * A * (pp / vp + pn / vn) * x_pos_dot
                 + g1 * params["R_g"] * params["T_s"] * params["k_v"] * V * (1.0 / vp + 1.0 / vn))
+    if not np.count_nonzero(V):         # valves closed: both flows are zero (a = 0), so is the
+        return 0.0 - g1 * A * (pp / vp + pn / vn) * x_pos_dot    # flow term: the same number
     mdot_p, mdot_n, _ = valve.flows(params, pp, pn, V)
     return (g1 * params["R_g"] * params["T_s"] * (mdot_p / vp - mdot_n / vn)
             - g1 * A * (pp / vp + pn / vn) * x_pos_dot)
@@ -117,7 +119,7 @@ def pressure_rate_slopes(params, p_d, x_pos, x_pos_dot, u):
     d_xd = -g1 * A * (pp / vp + pn / vn)
     if valve.valve_model(params) == valve.PAPER:
         d_x = d_x + c * params["k_v"] * V * (-A / vp ** 2 + A / vn ** 2)
-    else:
+    elif np.count_nonzero(V):           # (valves closed: the flows and their slopes are 0)
         mdot_p, mdot_n, _ = valve.flows(params, pp, pn, V)
         dmp, dmn = valve.flow_slopes(params, pp, pn, V)       # d mdot_p/d p_p, d mdot_n/d p_n
         d_pd = d_pd + c * (0.5 * dmp / vp + 0.5 * dmn / vn)   # d p_p/d p_d = 1/2, d p_n/d p_d = -1/2

@@ -53,7 +53,8 @@ def _alias(name):
 
 # Integer parameters of docs/model.md that the reference needs even if an (older)
 # modelDescription.xml does not declare them: name -> (default, allowed values).
-_INTEGER_DEFAULTS = {"frictionModel": (2, (1, 2))}     # model.md s. 7: 1 = smooth, 2 = stick-slip
+_INTEGER_DEFAULTS = {"frictionModel": (2, (1, 2)),    # model.md s. 7: 1 = smooth, 2 = stick-slip
+                     "jointModel": (2, (1, 2))}       # model.md s. 6.1: 1 = free, 2 = joint stops
 
 
 def _as_int(name, val):
@@ -70,8 +71,9 @@ def load_params(md_path=None, **overrides):
     Overrides use the exact XML names (``load_params(**{'pose0.z': 0.65})``); as a convenience the
     identifier alias with non-word characters replaced by '_' is accepted too
     (``load_params(pose0_z=0.65, c_B_3=0.02)``).  Unknown names raise KeyError.  Integer
-    parameters (``frictionModel``, ``valveModel``) must get integral values inside the XML's
-    min/max.  ``frictionModel`` defaults to 2 (stick-slip, docs/model.md s. 7) if the XML lacks it.
+    parameters (``frictionModel``, ``valveModel``, ``jointModel``) must get integral values inside
+    the XML's min/max.  ``frictionModel`` defaults to 2 (stick-slip, docs/model.md s. 7) and
+    ``jointModel`` to 2 (joint stops, s. 6.1) if the XML lacks them.
     """
     params = {}
     limits = {}

@@ -3,12 +3,14 @@
 Within each input interval [t_k, t_k+1) the continuous states are integrated with one of
 scipy's implicit ODE solvers (Radau by default, BDF) -- the very solver objects that
 ``scipy.integrate.solve_ivp`` drives -- while the discrete state (``reference.Modes``: stick-slip
-modes and end-stop contact flags) is held.  The 19 event indicators of s. 7.3 are monitored as
-terminal events with direction -1 (each is positive while its mode holds); at a crossing the
-event is located on the step's dense output, the event iteration of s. 7.4 (``handle_event``) is
-applied and the integration restarts from the event point with the new modes.  The 19th, the
-domain indicator z_dom, is not a mode change: at its root the simulation ends (s. 11) and
-returns what it has, with the reason.
+modes, end-stop and joint-stop contact flags) is held.  The 31 event indicators of s. 7.3 are
+monitored as terminal events with direction -1 (each is positive while its mode holds); at a
+crossing the event is located on the step's dense output, the event iteration of s. 7.4
+(``handle_event``) is applied and the integration restarts from the event point with the new
+modes.  The 19th (index 18), the domain indicator z_dom, is not a mode change: at its root the
+simulation ends (s. 11) and returns what it has, with the reason.  The joint indicators (19..30,
+jointModel 2) need the pose: it is solved once per leg-length vector and memoised (see
+``simulate``), never fed into the right-hand side's warm start.
 
 Why our own loop over the solver object rather than ``solve_ivp(events=...)``: solve_ivp returns
 the brentq root, which may lie a few ulps on *either* side of the sign change, and gives no
@@ -36,6 +38,11 @@ detection (same solver, same brentq with xtol = rtol = 4 eps), plus:
 
 Stuck pistons: der(x_pos) = der(x_pos_dot) = 0 exactly and the Newton matrix has zero rows and
 columns for them (model.ode_jacobian), so their states stay bit-identical while stuck.
+
+Run time: with Radau the three collocation points of each Newton iteration are evaluated as one
+batch (ModelFunctions.rhs_batch, model._rhs_batch), each row bit for bit what a call of the
+right-hand side gives, with forward kinematics warm-started exactly as three calls in turn
+would warm-start it (_WarmStart.plan); the results are the same as without the batch.
 """
 from dataclasses import dataclass
 from typing import Callable
@@ -46,7 +53,7 @@ from scipy.optimize import brentq
 
 from . import hybrid, model
 from .hybrid import I_DOM
-from .kinematics import ModelDomainError
+from .kinematics import STOPS, ModelDomainError, _fk, joint_model
 from .params import N_STATES, output_names, state_nominals
 from .solvers import BDFFloor, RadauFloor
 
@@ -68,12 +75,16 @@ class ModelFunctions:
     nominals: Callable
     initial_state: Callable
     rhs: Callable                 # (params, x, u, F_ext, M_ext, pose_guess, modes) -> (dx, q, J_q)
+    # (params, X[k, n], u, F_ext, M_ext, warm, modes) -> (dx[k, n], domain error or None): rhs
+    # at k states, as k calls with pose_guess = warm.guess(x) then warm.remember(x, q, J_q)
+    # would give it (Radau's three collocation points per Newton iteration); None: k calls
     ode_jacobian: Callable        # (params, x, u, F_ext, M_ext, pose_guess=, modes=) -> (Jac, q, J_q)
     outputs: Callable
-    event_indicators: Callable
-    handle_event: Callable        # (params, x, modes) -> (x, modes, reset, transitions)
+    event_indicators: Callable    # (params, x, modes=, pose_guess=) -> (31,)
+    handle_event: Callable        # (params, x, modes, pose_guess=) -> (x, modes, reset, transitions)
     initial_modes: Callable
     domain_reason: Callable
+    rhs_batch: Callable = None
 
 
 DEFAULT_MODEL = ModelFunctions(
@@ -81,7 +92,78 @@ DEFAULT_MODEL = ModelFunctions(
     initial_state=model.initial_state, rhs=model._rhs, ode_jacobian=model.ode_jacobian,
     outputs=model.outputs, event_indicators=hybrid.event_indicators,
     handle_event=hybrid._handle_event, initial_modes=hybrid.initial_modes,
-    domain_reason=hybrid.domain_reason)
+    domain_reason=hybrid.domain_reason, rhs_batch=model._rhs_batch)
+
+
+class _WarmStart:
+    """The warm start of forward kinematics in simulate: the last ``n`` (d, pose, J_q) of the
+    right-hand side's evaluations.  guess(x): for the leg lengths d of x, the first-order
+    extrapolation pose_k + J_q,k^-1 (d - d_k) from the nearest remembered d_k (max norm, the
+    first of equals), or pose_k itself when J_q,k is not known or the extrapolation is not
+    finite, or None while nothing is remembered; remember(x, pose, J_q) overwrites the oldest.
+
+    plan(X): the guesses for the rows of X[k] as k alternating guess / remember calls would give
+    them, for as many leading rows as do not depend on a pose remembered for a row before them
+    (whose own d_j is then nearest): the rows' guesses are those of the entries they would find,
+    which the rows before them do not overwrite, so they are final before those rows' poses are
+    known.  In Radau's later Newton iterations each stage point's nearest entry is its own
+    previous iterate, so all three are planned at once."""
+
+    def __init__(self, i_d, n=8):
+        self.i_d, self.n = i_d, n
+        self.d = np.full((n, 6), np.inf)
+        self.q = [None] * n
+        self.J = [None] * n
+        self.slot = 0
+
+    def _from(self, k, d):
+        qk, Jk = self.q[k], self.J[k]
+        if qk is None:
+            return None
+        if Jk is None:
+            return qk
+        g = qk + np.linalg.solve(Jk, d - self.d[k])
+        return g if np.isfinite(g).all() else qk
+
+    def guess(self, xx):
+        d = xx[self.i_d]
+        return self._from(int(np.abs(self.d - d).max(axis=1).argmin()), d)
+
+    def remember(self, xx, q, Jq):
+        k = self.slot
+        self.d[k] = xx[self.i_d]
+        self.q[k], self.J[k] = q, Jq
+        self.slot = (k + 1) % self.n
+
+    def plan(self, X):
+        Dm = X[:, self.i_d]
+        dist = np.abs(self.d[None] - Dm[:, None]).max(axis=2)          # (rows, entries)
+        nearest = [int(dist[0].argmin())]
+        if len(X) > 1:
+            pair = np.abs(Dm[:, None] - Dm[None]).max(axis=2)          # |d_j - d_i|, (rows, rows)
+            for i in range(1, min(len(X), self.n)):
+                mine = [(self.slot + j) % self.n for j in range(i)]   # rows 0..i-1's entries
+                di = dist[i]
+                di[mine] = pair[i, :i]
+                k = int(di.argmin())
+                if k in mine:
+                    break
+                nearest.append(k)
+        if len(nearest) == 1:
+            return [self._from(nearest[0], Dm[0])]
+        out = [None] * len(nearest)             # the solves of _from as one stack
+        ext = [i for i, k in enumerate(nearest) if self.q[k] is not None and self.J[k] is not None]
+        for i, k in enumerate(nearest):
+            if self.q[k] is not None and self.J[k] is None:
+                out[i] = self.q[k]
+        if ext:
+            ks = [nearest[i] for i in ext]
+            G = np.array([self.q[k] for k in ks]) + np.linalg.solve(
+                np.array([self.J[k] for k in ks]), (Dm[ext] - self.d[ks])[:, :, None])[:, :, 0]
+            fin = np.isfinite(G).all(axis=1)
+            for j, i in enumerate(ext):
+                out[i] = G[j] if fin[j] else self.q[nearest[i]]
+        return out
 
 
 def _G(g):
@@ -100,7 +182,9 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     row's F_ext/M_ext, ``modes0`` to initial_modes(params, x0).  ``jac``: 'approx' (default)
     gives the implicit method the approximate analytic Jacobian of model.ode_jacobian, 'fd'
     lets the solver difference the derivatives.  frictionModel (params) selects smooth (1) or
-    stick-slip (2) friction; end-stop contacts are events in both.
+    stick-slip (2) friction; end-stop contacts are events in both, and so are the joint stops'
+    contacts with jointModel 2 (kinds joint_A_on/off, joint_B_on/off; s. 6.1, 7.4 step 3).
+    ``modes0`` (optional) is a reference.Modes, e.g. with joint flags for a user x0.
 
     ``model`` (a ModelFunctions, default DEFAULT_MODEL, the 30-state model) selects the model
     and its state layout (reference.two_chamber.simulate passes its own).
@@ -145,10 +229,6 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     x = np.array(x0, dtype=float)
     if x.shape != (n_states,):
         raise ValueError(f"x0 must have shape ({n_states},)")
-    modes = mf.initial_modes(params, x) if modes0 is None else modes0.copy()
-    hybrid._check_modes(params, modes)
-    if event_indicators(params, x, modes=modes)[I_DOM] < 0.0:
-        raise ValueError("initial state outside the model's domain: " + mf.domain_reason(params, x))
 
     names = output_names()
     X = np.empty((n + 1, n_states))          # one spare row for a domain end between grid points
@@ -158,29 +238,36 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     # warm start of forward kinematics: the last few (d, pose, J_q); for new leg lengths d the
     # guess is the first-order extrapolation pose + J_q^-1 (d - d_k) from the nearest cached d_k
     # (Radau revisits each stage point once per Newton iteration).  fk() accepts a guess only if
-    # its leg-length residual is <= 1e-12 m; otherwise scipy.optimize.root solves from it.
-    nc = 8
-    cache_d = np.full((nc, 6), np.inf)
-    cache_q = [None] * nc
-    cache_J = [None] * nc
-    slot = [0]
+    # its leg-length residual is <= 1e-12 m; otherwise scipy.optimize solves from it.
+    warm = _WarmStart(i_d)
+    guess, remember = warm.guess, warm.remember
 
-    def guess(xx):
-        d = xx[i_d]
-        k = int(np.argmin(np.abs(cache_d - d).max(axis=1)))
-        qk, Jk = cache_q[k], cache_J[k]
-        if qk is None:
+    # the pose of the joint indicators and of the event iteration's step 3 (jointModel 2): one
+    # forward-kinematics solution per leg-length vector, memoised, so that the indicator that
+    # located an event, the event iteration there and the restart's indicators see the same pose
+    # bit for bit (after step 3 every joint indicator is then >= 0, as the restart scheme needs).
+    # It is solved from the warm start but never stored in it: the right-hand side's warm starts,
+    # and with them every result of a run without contact, are those without the joint
+    # indicators.  jointModel 1: no forward kinematics at all.
+    joints = joint_model(params) == STOPS
+    pose_memo = {}
+
+    def pose_of(xx):
+        if not joints:
             return None
-        if Jk is None:
-            return qk
-        g = qk + np.linalg.solve(Jk, d - cache_d[k])
-        return g if np.isfinite(g).all() else qk
+        d = np.array(xx[i_d], dtype=float)
+        key = d.tobytes()
+        q = pose_memo.get(key)
+        if q is None:
+            g = guess(xx)                 # None before the first evaluation: start from pose0
+            q = _fk(params, d, hybrid._pose0(params) if g is None else g, check_singular=False)[0]
+            if len(pose_memo) >= 256:
+                pose_memo.clear()
+            pose_memo[key] = q
+        return q
 
-    def remember(xx, q, Jq):
-        k = slot[0]
-        cache_d[k] = xx[i_d]
-        cache_q[k], cache_J[k] = q, Jq
-        slot[0] = (k + 1) % nc
+    def indicators(xx, mm):
+        return event_indicators(params, xx, modes=mm, pose_guess=pose_of(xx))
 
     def record(k, tk, xk, mk, uk):
         nonlocal Y
@@ -196,10 +283,14 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
 
     def apply_event(t, xx, mm):
         """handle_event at (t, xx) with modes mm; log the transitions."""
-        x_new, m_new, _, tr = _handle_event(params, xx, mm)
+        x_new, m_new, _, tr = _handle_event(params, xx, mm, pose_guess=pose_of(xx))
         events.extend((float(t), leg, kind) for leg, kind in tr)
         return x_new, m_new, len(tr) > 0 or not np.array_equal(x_new, xx)
 
+    modes = mf.initial_modes(params, x, pose_guess=pose_of(x)) if modes0 is None else modes0.copy()
+    hybrid._check_modes(params, modes)
+    if indicators(x, modes)[I_DOM] < 0.0:
+        raise ValueError("initial state outside the model's domain: " + mf.domain_reason(params, x))
     # s. 7.4 at t = 0: after initial_modes this is a no-op (nothing is logged)
     x, modes, _ = apply_event(t_grid[0], x, modes)
     record(0, t_grid[0], x, modes, inputs[0, :6])
@@ -211,7 +302,9 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
         t, t_end = float(t_grid[k]), float(t_grid[k + 1])
         # indicators at the start of the interval: inputs do not enter them, so after the
         # previous interval they normally all hold; a negative one is handled here
-        if np.any(event_indicators(params, x, modes=modes)[:I_DOM] < 0.0):
+        g = indicators(x, modes)
+        g[I_DOM] = 1.0
+        if np.any(g < 0.0):
             x, modes, _ = apply_event(t, x, modes)
         n_ev = 0
         if k == 0:
@@ -236,14 +329,22 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
                 remember(xx, q, Jq)
                 return Jac
 
+            def f_batch(tt, Y, m_seg=m_seg):
+                dx, err = mf.rhs_batch(params, Y, u, Fe, Me, warm, m_seg)
+                if err is not None:                   # as f: remembered for a final failure
+                    last_domain_error[0] = err
+                return dx
+
             kw = {"jac": fjac} if (jac == "approx" and method in ("Radau", "BDF", "LSODA")) else {}
+            if method == "Radau" and mf.rhs_batch is not None:
+                kw["fun_batch"] = f_batch
             if h_next is not None:
                 kw["first_step"] = min(h_next, t_end - t)
                 if method in ("Radau", "BDF"):
                     kw["newton_rate"] = rate_next
             solver = Solver(f, t, x, t_end, rtol=rtol, atol=atol, **kw)
             last_domain_error = [None]
-            hit = _integrate_segment(params, solver, m_seg, last_domain_error, mf)
+            hit = _integrate_segment(params, solver, m_seg, last_domain_error, mf, indicators)
             if hit is not None and hit[0] == "domain":           # s. 11: stop with the reason
                 _, t_stop, x_stop, reason = hit
                 break
@@ -286,16 +387,20 @@ def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=No
     return res
 
 
-def _integrate_segment(params, solver, modes, last_domain_error=(None,), model=None):
+def _integrate_segment(params, solver, modes, last_domain_error=(None,), model=None, indicators=None):
     """Step ``solver`` to its t_bound with the discrete state ``modes`` held.  Returns None at
     t_bound; ("event", t_event, x_event) at the first crossing of a mode indicator, with x_event
     on the far side of the root (the crossing indicator strictly negative); ("domain", t, x,
     reason) at the root of z_dom (index 18, s. 11), or at the last successful time when the
     solver failed on a model that cannot be evaluated (last_domain_error[0] set).  ``model``: a
-    ModelFunctions (default DEFAULT_MODEL)."""
+    ModelFunctions (default DEFAULT_MODEL); ``indicators``: (x, modes) -> the event indicators
+    (default: the model's, with forward kinematics from its neutral guess)."""
     mf = DEFAULT_MODEL if model is None else model
-    event_indicators, domain_reason = mf.event_indicators, mf.domain_reason
-    G_old = _G(event_indicators(params, solver.y, modes=modes))
+    domain_reason = mf.domain_reason
+    if indicators is None:
+        def indicators(xx, mm):
+            return mf.event_indicators(params, xx, modes=mm)
+    G_old = _G(indicators(solver.y, modes))
     if np.any(G_old < 0.0):
         raise RuntimeError("segment starts with a violated event indicator")     # see module doc
     while solver.status == "running":
@@ -308,7 +413,7 @@ def _integrate_segment(params, solver, modes, last_domain_error=(None,), model=N
                         f"({type(solver).__name__}: {msg}): {last_domain_error[0]}")
             raise RuntimeError(f"{type(solver).__name__} failed at t = {solver.t}: {msg}")
         t_old, t_new, y_new = solver.t_old, solver.t, solver.y
-        G_new = _G(event_indicators(params, y_new, modes=modes))
+        G_new = _G(indicators(y_new, modes))
         crossed = np.nonzero(G_new < 0.0)[0]                 # G_old > 0 always holds here
         if crossed.size == 0:
             G_old = G_new
@@ -322,7 +427,7 @@ def _integrate_segment(params, solver, modes, last_domain_error=(None,), model=N
                 return G_old[j]
             if tt == t_new:
                 return G_new[j]
-            return _G(event_indicators(params, dense(tt), modes=modes))[j]
+            return _G(indicators(dense(tt), modes))[j]
 
         roots = [brentq(lambda tt, j=j: G_of(j, tt), t_old, t_new, xtol=4 * EPS, rtol=4 * EPS)
                  for j in crossed]
@@ -341,7 +446,7 @@ def _integrate_segment(params, solver, modes, last_domain_error=(None,), model=N
                 return "event", t_new, y_new.copy()
             if tb > t_old:
                 xb = dense(tb)
-                if _G(event_indicators(params, xb, modes=modes))[j] < 0.0:
+                if _G(indicators(xb, modes))[j] < 0.0:
                     return "event", tb, xb
             tb = min(tr + delta, t_new)
             delta *= 2.0

@@ -17,17 +17,58 @@ accepts an iterate that the usual test would have rejected for accuracy; the err
 and step-size control are untouched.  Everything else is scipy's code (scipy 1.17,
 scipy/integrate/_ivp/radau.py and bdf.py, BSD-3-Clause), called through the solver classes
 themselves: the replacement is installed only for the duration of each ``step``.
+
+Two further changes affect only the run time, not a single bit of the results: RadauFloor can
+evaluate the three collocation points of a Newton iteration in one call (``fun_batch``, the
+caller's guarantee that it returns what three calls would), and both solvers' dense LU
+factorisations and solves call LAPACK getrf / getrs directly, as scipy.linalg.lu_factor /
+lu_solve do (see _lapack_lu).
 """
+import warnings
+
 import numpy as np
 from scipy.integrate import BDF, Radau
 from scipy.integrate._ivp import bdf as _bdf
 from scipy.integrate._ivp import radau as _radau
 from scipy.integrate._ivp.common import norm
+from scipy.linalg import LinAlgWarning, get_lapack_funcs
 
 EPS = np.finfo(float).eps
 
 
-def _radau_collocation(floor, memory):
+def _lapack_lu(solver):
+    """(lu, solve_lu) for a dense solver: scipy.linalg.lu_factor / lu_solve without their
+    wrappers -- the same LAPACK getrf / getrs calls with the same arguments (overwrite_a,
+    overwrite_b), hence the same numbers bit for bit, but without the finiteness scan and the
+    batching wrapper, which cost several times the 30 x 30 factorisation itself.  (Radau's
+    matrices MU / h I - J are finite: a non-finite J fails earlier, in the Newton iteration.)"""
+    getrf = {np.dtype(float): get_lapack_funcs("getrf", dtype=float),
+             np.dtype(complex): get_lapack_funcs("getrf", dtype=complex)}
+    getrs = {np.dtype(float): get_lapack_funcs("getrs", dtype=float),
+             np.dtype(complex): get_lapack_funcs("getrs", dtype=complex)}
+
+    def lu(A):
+        solver.nlu += 1
+        lu_, piv, info = getrf[A.dtype](A, overwrite_a=True)
+        if info < 0:
+            raise ValueError(f"illegal value in {-info}th argument of internal getrf (lu_factor)")
+        if info > 0:
+            warnings.warn(f"Diagonal number {info} is exactly zero. Singular matrix.",
+                          LinAlgWarning, stacklevel=2)
+        return lu_, piv
+
+    def solve_lu(LU, b):
+        lu_, piv = LU
+        dtype = lu_.dtype if lu_.dtype == b.dtype else np.result_type(lu_.dtype, b.dtype)
+        x, info = getrs[dtype](lu_, piv, b, overwrite_b=True)
+        if info != 0:
+            raise ValueError(f"illegal value in {-info}th argument of internal gesv|posv")
+        return x
+
+    return lu, solve_lu
+
+
+def _radau_collocation(floor, memory, batch=None):
     T, TI, TI_REAL, TI_COMPLEX = _radau.T, _radau.TI, _radau.TI_REAL, _radau.TI_COMPLEX
     C, MU_REAL, MU_COMPLEX = _radau.C, _radau.MU_REAL, _radau.MU_COMPLEX
     NEWTON_MAXITER = _radau.NEWTON_MAXITER
@@ -45,8 +86,11 @@ def _radau_collocation(floor, memory):
         converged = False
         rate = None
         for k in range(NEWTON_MAXITER):
-            for i in range(3):
-                F[i] = fun(t + ch[i], y + Z[i])
+            if batch is None:
+                for i in range(3):
+                    F[i] = fun(t + ch[i], y + Z[i])
+            else:                                      # <-- change 3: the three stages at once
+                F[:] = batch(t + ch, y + Z)
             if not np.all(np.isfinite(F)):
                 break
             f_real = F.T.dot(TI_REAL) - M_real * W[0]
@@ -143,12 +187,26 @@ def _bdf_system(floor, memory):
 
 
 class RadauFloor(Radau):
-    """scipy's Radau (order 5) with the rounding-floor Newton test (module docstring)."""
+    """scipy's Radau (order 5) with the rounding-floor Newton test (module docstring).
 
-    def __init__(self, *args, newton_rate=None, **kwargs):
+    ``fun_batch`` (optional): (t[3], y[3, n]) -> f[3, n], the right-hand side at the three
+    collocation points in one call, row i the value fun(t[i], y[i]) would return (the caller
+    guarantees that; reference.model._rhs_batch does it bit for bit).  The Newton iteration
+    then evaluates its stages through it (counted in nfev as three evaluations); everything
+    else still calls ``fun``."""
+
+    def __init__(self, *args, newton_rate=None, fun_batch=None, **kwargs):
         super().__init__(*args, **kwargs)
         self.newton_memory = {"rate": newton_rate}
-        self._collocation = _radau_collocation(EPS / self.rtol, self.newton_memory)
+        batch = None
+        if fun_batch is not None:
+            def batch(t, y):
+                self.nfev += y.shape[0]
+                return fun_batch(t, y)
+        self._collocation = _radau_collocation(EPS / self.rtol, self.newton_memory, batch)
+        if not isinstance(self.J, np.ndarray):
+            return                                      # (a sparse Jacobian keeps splu)
+        self.lu, self.solve_lu = _lapack_lu(self)
 
     def _step_impl(self):
         saved = _radau.solve_collocation_system
@@ -166,6 +224,9 @@ class BDFFloor(BDF):
         super().__init__(*args, **kwargs)
         self.newton_memory = {"rate": newton_rate}
         self._system = _bdf_system(EPS / self.rtol, self.newton_memory)
+        if not isinstance(self.J, np.ndarray):
+            return                                      # (a sparse Jacobian keeps splu)
+        self.lu, self.solve_lu = _lapack_lu(self)
 
     def _step_impl(self):
         saved = _bdf.solve_bdf_system

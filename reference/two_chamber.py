@@ -127,6 +127,28 @@ def _rhs(params, x, u, F_ext, M_ext, pose_guess, modes=None):
     return dX.reshape(-1), q, Jq
 
 
+def _batch_views(params, x):
+    """(per-leg view, default-layout view with p_d = p_p - p_n) of x, domain checked (s. 11)."""
+    X6, X5, _ = _views(params, x)
+    return X6, X5
+
+
+def _batch_rates(params, X6, X5, dX5, u):
+    """_rhs's assembly for a stack X6[k, 6, 6]: the chamber rates (eqs. 53-54) and the default
+    model's mechanical derivatives dX5[k, 6, 5]."""
+    dX = np.empty_like(X6)
+    dX[:, :, P_P], dX[:, :, P_N] = chamber_rates(params, X6[:, :, P_P], X6[:, :, P_N], X6[:, :, X_POS],
+                                                 dX5[:, :, model.X_POS], u)
+    dX[:, :, X_POS:] = dX5[:, :, model.X_POS:]
+    return dX
+
+
+def _rhs_batch(params, Y, u, F_ext, M_ext, warm, modes=None):
+    """_rhs at the states Y[k, 36], each row bit for bit (model._rhs_batch with this model's
+    chambers)."""
+    return model._rhs_batch(params, Y, u, F_ext, M_ext, warm, modes, (_batch_views, _batch_rates))
+
+
 def derivatives_and_pose(params, x, u, F_ext=(0.0, 0.0, 0.0), M_ext=(0.0, 0.0, 0.0), pose_guess=None,
                          modes=None):
     """(dx[36], pose[6]); pose is the forward-kinematics pose (for warm starts)."""
@@ -200,9 +222,9 @@ def _merge(x, x30):
     return X6.reshape(-1)
 
 
-def initial_modes(params, x0):
-    """reference.hybrid.initial_modes at p_d = p_p - p_n."""
-    return hybrid.initial_modes(params, to_pd(x0))
+def initial_modes(params, x0, pose_guess=None):
+    """reference.hybrid.initial_modes at p_d = p_p - p_n (joint flags from the pose of x0)."""
+    return hybrid.initial_modes(params, to_pd(x0), pose_guess)
 
 
 def applied_forces(params, x, modes):
@@ -226,25 +248,41 @@ def domain_reason(params, x, t=None):
     return hybrid.domain_reason(params, to_pd(x), t, chamber_pressures(x))
 
 
-def event_indicators(params, x, u=None, F_ext=None, M_ext=None, modes=None):
-    """The 19 event indicators of s. 7.3 (three per leg, then z_dom with min(p_p, p_n))."""
+def event_indicators(params, x, u=None, F_ext=None, M_ext=None, modes=None, pose_guess=None):
+    """The 31 event indicators of s. 7.3 (three per leg, then z_dom with min(p_p, p_n), then
+    two joint indicators per leg; ``pose_guess`` as in reference.hybrid.event_indicators)."""
     return hybrid.event_indicators(params, to_pd(x), u, F_ext, M_ext, modes,
-                                   pressures=chamber_pressures(x))
+                                   pressures=chamber_pressures(x), pose_guess=pose_guess)
 
 
-def _handle_event(params, x, modes):
+def _handle_event(params, x, modes, pose_guess=None):
     """reference.hybrid._handle_event for the 36-vector: (x_new, modes_new, reset, transitions)."""
-    x30, m, reset, transitions = hybrid._handle_event(params, to_pd(x), modes)
+    x30, m, reset, transitions = hybrid._handle_event(params, to_pd(x), modes, pose_guess)
     return _merge(x, x30), m, reset, transitions
 
 
-def handle_event(params, x, u=None, F_ext=None, M_ext=None, modes=None):
+def handle_event(params, x, u=None, F_ext=None, M_ext=None, modes=None, pose_guess=None):
     """Event iteration of s. 7.4 (see reference.hybrid.handle_event): (x_new, modes_new,
     changed_states)."""
     if modes is None:
         raise ValueError("handle_event needs the discrete state (modes)")
-    x_new, m, reset, _ = _handle_event(params, x, modes)
+    x_new, m, reset, _ = _handle_event(params, x, modes, pose_guess)
     return x_new, m, reset
+
+
+def energy(params, x, modes=None, pose_guess=None):
+    """Stored energy of the two-chamber state x (J): reference.model.energy's mechanical parts
+    (platform kinetic, gravity, pistons, rods, end stops, joint stops) plus ``gas``, the
+    internal energy of the twelve chambers, sum (p_p v_p + p_n v_n) / (gamma1 - 1), and their sum
+    ``total``.  A closed adiabatic chamber (valve shut, eqs. 53-54 with zero flow) has
+    d(p v)/(gamma1 - 1) = -p dv, the work it does on its piston, so with u = 0, no friction,
+    c_rod = c_stop = c_joint = 0 and no external wrench ``total`` is a first integral."""
+    X6, X5, (pp, pn) = _views(params, x)
+    parts, _ = model._energy_parts(params, X5, modes, pose_guess)
+    vp, vn = legs.chamber_volumes(params, X6[:, X_POS])
+    parts["gas"] = float(np.sum(pp * vp + pn * vn) / (params["gamma1"] - 1.0))
+    parts["total"] = float(sum(parts.values()))
+    return parts
 
 
 # ----------------------------------------------------------------- time integration
@@ -252,7 +290,7 @@ MODEL = simulation.ModelFunctions(
     n_states=N_STATES, d_index=slice(D, None, N_PER_LEG), nominals=state_nominals,
     initial_state=initial_state, rhs=_rhs, ode_jacobian=ode_jacobian, outputs=outputs,
     event_indicators=event_indicators, handle_event=_handle_event, initial_modes=initial_modes,
-    domain_reason=domain_reason)
+    domain_reason=domain_reason, rhs_batch=_rhs_batch)
 
 
 def simulate(params, t_grid, inputs, rtol=1e-9, atol=None, method="Radau", x0=None, jac="approx",

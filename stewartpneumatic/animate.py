@@ -21,7 +21,9 @@ Drawing (base frame, z up): barrel of leg i from the base joint a_i along the le
 s_i, of length CAP + stroke (stroke = d_max - d_min); the piston at a_i + s_i (CAP + x_pos); the
 rod from the piston to the platform joint p + R b_i.  The platform is a filled green hexagon
 through the platform joints (PLATFORM_RGB, a colour the diverging colour map does not use, so a
-test can find it in a frame).
+test can find it in a frame).  The joints are small dark dots at a_i and p + R b_i; a joint
+resting on its stop (its stop moment leg[i].M_A or leg[i].M_B > 0 in the table, docs/model.md
+6.1) is drawn as a large red dot (CONTACT_RGB: pure red, brighter than the colour map's red end).
 """
 import argparse
 import math
@@ -36,6 +38,8 @@ from .plant import FMU_PATH, PLANTS, plant_fmu
 
 CAP = 0.05                      # barrel length beyond the stroke [m] (drawing only)
 PLATFORM_RGB = (0.0, 0.62, 0.0)
+CONTACT_RGB = (1.0, 0.0, 0.0)   # a joint on its stop; coolwarm's reddest is (0.71, 0.02, 0.15)
+JOINT_RGB = (0.2, 0.2, 0.2)
 BASE_RGB = (0.35, 0.35, 0.35)
 GEOMETRY_NAMES = ("r_A", "r_B", "theta_A", "theta_B", "d_min", "d_max")
 
@@ -120,6 +124,10 @@ class Animator:
         self.x_pos = (np.stack([np.asarray(df[f"leg[{i}].x_pos"], float) for i in range(1, N_LEGS + 1)], axis=1)
                       if all(f"leg[{i}].x_pos" in df for i in range(1, N_LEGS + 1)) else None)
         self.values, self.value_label = _leg_values(df, color)
+        # the joints on their stops (n x 6 per joint kind), when the table has the stops' moments
+        legs = range(1, N_LEGS + 1)
+        self.contact = {J: (np.stack([np.asarray(df[f"leg[{i}].M_{J}"], float) > 0 for i in legs], axis=1)
+                            if all(f"leg[{i}].M_{J}" in df for i in legs) else None) for J in ("A", "B")}
         self.scene = Scene(par)
         self.dpi = dpi
         self.fig = plt.figure(figsize=size, dpi=dpi)
@@ -152,6 +160,9 @@ class Animator:
         self.platform = Poly3DCollection([g["top"]], facecolors=[PLATFORM_RGB], edgecolors=[PLATFORM_RGB],
                                          alpha=1.0, zorder=5)
         ax.add_collection3d(self.platform)
+        self.joints = {"A": ax.plot(*a.T, "o", ms=3, color=JOINT_RGB, zorder=6)[0],
+                       "B": ax.plot(*g["top"].T, "o", ms=3, color=JOINT_RGB, zorder=6)[0]}
+        self.on_stop = {J: ax.plot([], [], [], "o", ms=9, color=CONTACT_RGB, zorder=7)[0] for J in ("A", "B")}
         self.label = ax.text2D(0.02, 0.95, "", transform=ax.transAxes, fontsize=10)
         if title:
             ax.set_title(title, fontsize=10)
@@ -169,8 +180,13 @@ class Animator:
             self.rods[i].set_data_3d(rod[:, 0], rod[:, 1], rod[:, 2])
         self.pistons.set_data_3d(g["piston"][:, 0], g["piston"][:, 1], g["piston"][:, 2])
         self.platform.set_verts([g["top"]])
+        self.joints["B"].set_data_3d(g["top"][:, 0], g["top"][:, 1], g["top"][:, 2])
+        for J, where in (("A", a), ("B", g["top"])):
+            on = self.contact[J][k] if self.contact[J] is not None else np.zeros(N_LEGS, bool)
+            self.on_stop[J].set_data_3d(where[on, 0], where[on, 1], where[on, 2])
         self.label.set_text(f"t = {self.t[k]:.2f} s   z = {self.pose[k, 2] * 1e3:.1f} mm")
-        return self.barrels + self.rods + [self.pistons, self.platform, self.label]
+        return (self.barrels + self.rods + [self.pistons, self.platform, self.label]
+                + list(self.joints.values()) + list(self.on_stop.values()))
 
     def project(self, point):
         """Pixel (column, row from the top) of a base-frame point in a frame as written."""
@@ -260,7 +276,7 @@ def main(argv=None):
     stills = [float(x) for x in a.stills.split(",") if x.strip()]
     if a.live:
         from .closed_loop import run_closed_loop
-        extra = [f"leg[{i}].{q}" for q in ("p_p", "p_n", "x_pos") for i in range(1, N_LEGS + 1)]
+        extra = [f"leg[{i}].{q}" for q in ("p_p", "p_n", "x_pos", "M_A", "M_B") for i in range(1, N_LEGS + 1)]
         r = run_closed_loop(a.duration, fmu_path=a.fmu, start_values=sets, extra_outputs=extra)
         print(f"simulated the default closed loop on {Path(a.fmu).name} to t = {r.end_time:g} s")
         if r.ended_early:

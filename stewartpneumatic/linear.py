@@ -166,6 +166,9 @@ class LinearModel:
     output_nominals: np.ndarray | None = None
     P_pose_d: np.ndarray | None = None   # d(pose)/d(leg lengths) at x0 (J_q^-1), for mode shapes
     fmu: str = ""
+    # the joints resting on their stops at the operating point (jointModel = 2, docs/model.md 6.1):
+    # names "leg[i].A" (base joint) and "leg[i].B" (platform joint); their contact stiffness is in A
+    joints_in_contact: list = field(default_factory=list)
 
     # ----------------------------------------------------------------- basic properties
     @property
@@ -241,6 +244,7 @@ class LinearModel:
                     friction=np.array(str(self.friction)),
                     parameter_names=np.array(list(self.parameters), dtype=str),
                     parameter_values=np.array([float(v) for v in self.parameters.values()]),
+                    joints_in_contact=np.array(list(self.joints_in_contact), dtype=str),
                     fmu=np.array(self.fmu))
 
     def to_npz(self, path):
@@ -262,7 +266,8 @@ class LinearModel:
                    parameters=dict(zip(lst("parameter_names"), (float(v) for v in z["parameter_values"]))),
                    state_nominals=z["state_nominals"], input_nominals=z["input_nominals"],
                    output_nominals=z["output_nominals"], P_pose_d=P if P.size else None,
-                   fmu=str(z["fmu"]))
+                   fmu=str(z["fmu"]),
+                   joints_in_contact=lst("joints_in_contact") if "joints_in_contact" in z else [])
 
     def to_mat(self, path):
         """Write a MATLAB .mat file (scipy.io.savemat): A, B, C, D, x0, u0, y0, dx0, pose0 as
@@ -628,6 +633,9 @@ class LinearModel:
         if not self.is_equilibrium:
             lines.append("  (not an equilibrium: the matrices are the Jacobians at this point; "
                          "d(dx)/dt = dx0 + A dx + B du)")
+        if self.joints_in_contact:
+            lines.append("  joints on their stops (their contact stiffness k_joint is in A): "
+                         + ", ".join(self.joints_in_contact))
         return "\n".join(lines)
 
 
@@ -747,13 +755,22 @@ def _build(fmu, md, vars_, outputs, friction, fmu_path):
     par = {v.name: (float(fmu.getReal([v.valueReference])[0]) if v.type == "Real"
                     else int(fmu.getInteger([v.valueReference])[0]))
            for v in md.modelVariables if v.causality == "parameter"}
+    # the joints on their stops: a stop's moment is > 0 only in contact (docs/model.md 6.1); at rest
+    # (an equilibrium) it is the spring's, k_joint times the excess angle
+    contact = []
+    if par.get("jointModel", 1) == 2:
+        for i in range(1, 7):
+            for J in ("A", "B"):
+                n = f"leg[{i}].M_{J}"
+                if n in vars_ and fmu.getReal([vars_[n].valueReference])[0] > 0:
+                    contact.append(f"leg[{i}].{J}")
     return LinearModel(A=A, B=B, C=C, D=D, state_names=snames, input_names=inames, output_names=onames,
                        state_units=units(snames), input_units=units(inames), output_units=units(onames),
                        x0=x0, u0=u0, y0=y0, dx0=dx0, pose0=pose0, friction=friction, parameters=par,
                        state_nominals=np.array([nominal(vars_[s]) or 1.0 for s in snames]),
                        input_nominals=np.array([nominal(vars_[k]) or 1.0 for k in inames]),
                        output_nominals=np.array([out_nominal(k) for k in onames]),
-                       P_pose_d=P, fmu=str(fmu_path))
+                       P_pose_d=P, fmu=str(fmu_path), joints_in_contact=contact)
 
 
 def linearize(pose0=None, inputs=None, friction="slip", outputs=None, params=None, state=None,

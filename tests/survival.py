@@ -40,6 +40,30 @@ LEGS = range(1, 7)
 PRESSURES = [f"leg[{i}].{c}" for i in LEGS for c in ("p_p", "p_n")]
 KINETIC = ["vel[1]", "vel[2]", "vel[3]", "omega[1]", "omega[2]", "omega[3]"] + \
           [f"leg[{i}].x_pos_dot" for i in LEGS] + [f"leg[{i}].x_pos" for i in LEGS]
+# the joints and the pose (issue 28): the largest excess beyond a joint limit, the stops' moments,
+# and cond1(J) of the leg Jacobian along the run
+POSE = [f"pose.{c}" for c in ("x", "y", "z", "alpha", "beta", "gamma")]
+JOINTS = [f"leg[{i}].{q}" for i in LEGS for q in ("theta_A", "theta_B", "M_A", "M_B")]
+RECORDED = PRESSURES + KINETIC + POSE + JOINTS
+
+
+def cond1_of_poses(params, poses):
+    """cond1(J) = ||J||_1 ||J^-1||_1 of the leg Jacobian (rows [s_i, (R b_i) x s_i], docs/model.md 3)
+    at each pose (n x 6), the geometry of docs/model.md 1."""
+    import default_scenario as ds
+    a, b = ds.geometry(params)
+    out = np.empty(len(poses))
+    for k, q in enumerate(poses):
+        ca, sa, cb, sb, cg, sg = np.cos(q[3]), np.sin(q[3]), np.cos(q[4]), np.sin(q[4]), np.cos(q[5]), np.sin(q[5])
+        R = np.array([[ca * cb, ca * sb * sg - sa * cg, ca * sb * cg + sa * sg],
+                      [sa * cb, sa * sb * sg + ca * cg, sa * sb * cg - ca * sg],
+                      [-sb, cb * sg, cb * cg]])
+        Rb = b @ R.T
+        D = q[:3] + Rb - a
+        s = D / np.linalg.norm(D, axis=1)[:, None]
+        J = np.hstack([s, np.cross(Rb, s)])
+        out[k] = np.linalg.norm(J, 1) * np.linalg.norm(np.linalg.inv(J), 1)
+    return out
 
 
 def commands(kind, T, seed=1):
@@ -89,10 +113,18 @@ def _summary(name, res, t_end, T, wall, params, messages=()):
     E = 0.5 * m * (vel ** 2).sum(0) + 0.5 * I_max * (om ** 2).sum(0) + 0.5 * params["M_p"] * (xd ** 2).sum(0)
     stroke = params["d_max"] - params["d_min"]
     v_min = min(params["V_0p"] + params["A_pn"] * xp.min(), params["V_0n"] + params["A_pn"] * (stroke - xp.max()))
+    tA = np.array([res[f"leg[{i}].theta_A"] for i in LEGS]) - params["theta_A_max"]
+    tB = np.array([res[f"leg[{i}].theta_B"] for i in LEGS]) - params["theta_B_max"]
+    tau = np.array([res[f"leg[{i}].{q}"] for i in LEGS for q in ("M_A", "M_B")])
+    poses = np.array([res[c] for c in POSE]).T
+    cond = cond1_of_poses(params, poses[np.isfinite(poses).all(axis=1)])
     return {"case": name, "t_end": float(t_end), "T": T, "wall": wall, "finite": bool(np.all(np.isfinite(allv))),
             "p_min": float(P.min()), "p_max": float(P.max()), "E_max": float(E.max()),
             "p_end_min": float(P[:, -1].min()), "p_end_max": float(P[:, -1].max()),
             "v_min": float(v_min),
+            "excess_max": float(max(tA.max(), tB.max())), "tau_max": float(tau.max()),
+            "cond_max": float(cond.max()), "theta_max": float(max(tA.max() + params["theta_A_max"],
+                                                                   tB.max() + params["theta_B_max"])),
             "messages": [m.decode(errors="replace") if isinstance(m, bytes) else str(m) for m in messages][-5:]}
 
 
@@ -105,7 +137,7 @@ def diverging_loop(T, start, interface, messages=None, ended=None):
     g = ds.Gains()
     flipped = ds.Gains(Kp=-g.Kp, Ki=-g.Ki, Kd=-g.Kd, Kff=-g.Kff, Tf=g.Tf, Tt=g.Tt)
     cls = CSPlant if interface == "cs" else Plant
-    outputs = PRESSURES + KINETIC
+    outputs = RECORDED
     n = int(round(T / ds.TS)) + 1
     res = {k: np.empty(n) for k in outputs}
     with cls(FMU, start_values=start) as plant:
@@ -130,6 +162,12 @@ def diverging_loop(T, start, interface, messages=None, ended=None):
             k_done = k
             if ended is not None:
                 ended["status"] = e.status
+        except RuntimeError as e:  # Model Exchange: the FMU requested termination (a domain end)
+            if "requested termination" not in str(e):
+                raise
+            k_done = k
+            if ended is not None:
+                ended["status"] = "terminate"
         if messages is not None:
             messages[:] = [m[2] for m in plant.messages if m[0] >= 1]
         return {c: v[:max(k_done, 1)] for c, v in res.items()}, plant.time
@@ -160,7 +198,7 @@ def run_case(name):
     t, U = commands("random" if base == "wrench" else base, T)
     W = wrench(kind, len(t))
     inputs = np.hstack([U, W])
-    outputs = PRESSURES + KINETIC
+    outputs = RECORDED
     if driver in ("fmpy-cs", "fmpy-me"):
         held = kind.startswith("hold") and not W.any()
         sig = held_input_signal(t, inputs)

@@ -100,3 +100,44 @@ def test_live_run_on_the_two_chamber_plant(tmp_path, two_chamber_fmu, fmu_path, 
         assert im.n_frames == 4
     with pytest.raises(SystemExit):
         an.main(["--live", "--plant", "two", "--fmu", str(fmu_path), "-o", str(tmp_path / "x.gif")])
+
+
+def _red_pixels(frame):
+    """The pixels of CONTACT_RGB (pure red): brighter red than anything of the colour map
+    (coolwarm's reddest is (180, 4, 38))."""
+    rgb = np.asarray(frame.convert("RGB")).astype(int)
+    return np.argwhere((rgb[..., 0] > 230) & (rgb[..., 1] < 60) & (rgb[..., 2] < 60))
+
+
+def test_a_joint_on_its_stop_is_drawn_red(heave_gif, fmu_path, tmp_path):
+    """Issue 28: a joint whose stop moment is > 0 (leg[2].M_A from 0.5 s, leg[5].M_B from 0.8 s,
+    docs/model.md 6.1) is drawn as a red dot at its joint: no red before 0.5 s, red near the
+    projection of leg 2's base joint from then on, and near leg 5's platform joint from 0.8 s."""
+    _, df = heave_gif
+    df = df.copy()
+    for i in range(1, 7):
+        df[f"leg[{i}].M_A"] = 0.0
+        df[f"leg[{i}].M_B"] = 0.0
+    df.loc[df["time"] >= 0.5, "leg[2].M_A"] = 150.0
+    df.loc[df["time"] >= 0.8, "leg[5].M_B"] = 80.0
+    res = an.animate(df, tmp_path / "stops.gif", fps=FPS, fmu=fmu_path, log=None)
+    with Image.open(res["path"]) as im:
+        frames = [f.copy() for f in ImageSequence.Iterator(im)]
+    anim = an.Animator(df, an.default_geometry(fmu_path))
+    try:
+        for frame, j in zip(frames, anim.frame_indices(FPS)):
+            red = _red_pixels(frame)
+            t = anim.t[j]
+            if t < 0.5 - 1e-9:
+                assert len(red) == 0, t
+                continue
+            anim.draw(j)
+            g = anim.scene.at(anim.pose[j])
+            spots = [anim.project(anim.scene.a[1])] + ([anim.project(g["top"][4])] if t >= 0.8 - 1e-9 else [])
+            for cx, cy in spots:   # a red dot (9 pt, about 10 px) within a few pixels of the joint
+                near = red[(np.abs(red[:, 1] - cx) < 8) & (np.abs(red[:, 0] - cy) < 8)]
+                assert len(near) > 10, (t, cx, cy, len(red))
+            far = red[np.min([np.hypot(red[:, 1] - cx, red[:, 0] - cy) for cx, cy in spots], axis=0) > 12]
+            assert len(far) == 0, (t, far[:5])     # no red elsewhere
+    finally:
+        anim.close()

@@ -174,13 +174,14 @@ def test_old_format_version_is_refused_with_the_versions_named(fmu_path):
     a = CSInstance(fmu_path)
     a.initialize()
     blob = bytearray(a.fmu.serializeFMUstate(s := a.fmu.getFMUstate()))
-    assert struct.unpack_from("<I", blob, 4)[0] == 4
-    # 2: with valveModel, no integrator carry; 3: issue 9's carry or issue 13's checked format alone
-    for old in (1, 2, 3):
+    assert struct.unpack_from("<I", blob, 4)[0] == 5
+    # 2: with valveModel, no integrator carry; 3: issue 9's carry or issue 13's checked format alone;
+    # 4: without the joint stops' contact flags (issue 28)
+    for old in (1, 2, 3, 4):
         struct.pack_into("<I", blob, 4, old)
         with pytest.raises(FMICallException):
             a.fmu.deSerializeFMUstate(bytes(blob))
-        assert any(f"version {old} is not supported" in m and "writes version 4 only" in m for m in a.texts()), \
+        assert any(f"version {old} is not supported" in m and "writes version 5 only" in m for m in a.texts()), \
             a.texts()
     a.fmu.freeFMUstate(s)
     a.free()

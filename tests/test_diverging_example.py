@@ -1,13 +1,15 @@
 """examples/diverging_controller.py (short version): the default scenario's PID with every gain's
 sign flipped, a 25 kg payload, on both plant FMUs through CSPlant.
 
-1.2 s is enough to show the difference (measured: the default FMU ends at 0.896 s, the two-chamber
-one at 1.823 s): the default FMU ends early and cleanly at the dynamic overload of its fixed mean
-pressure, a chamber at p_floor (docs/model.md 8.4, 11: the reason logged once, fmi2Terminated);
-the two-chamber FMU (8.5) reaches the stop time with every recorded output finite and every
-chamber pressure within [p_atm - delta, p_s + delta], delta the isentropic overshoot bound of
-docs/model.md 8.4 as tests/test_survival.py computes it (tests/survival.py's _summary: the largest
-kinetic energy seen, the smallest chamber volume seen).
+2 s is enough to show the difference: the default FMU ends early and cleanly at the dynamic
+overload of its fixed mean pressure (measured 0.896 s), a chamber at p_floor (docs/model.md 8.4,
+11: the reason logged once, fmi2Terminated); the two-chamber FMU (8.5) reaches the stop time with
+every recorded output finite and every chamber pressure within [p_atm - delta, p_s + delta], delta
+the isentropic overshoot bound of docs/model.md 8.4 as tests/test_survival.py computes it
+(tests/survival.py's _summary: the largest kinetic energy seen, the smallest chamber volume seen);
+its legs reach their joint stops (first contact measured at 1.2–1.5 s; without the stops the run
+ended at 1.823 s at the edge of the workspace) and no joint goes further beyond its limit than
+tests/test_survival.py's deflection bound, cond1(J) below its bound.
 """
 import csv
 import importlib
@@ -20,7 +22,7 @@ from conftest import ROOT
 
 sys.path.insert(0, str(ROOT / "examples"))
 
-DURATION = 1.2
+DURATION = 2.0
 PRESSURE = "chamber pressure p_"       # the domain end at p_floor (docs/model.md 11)
 
 
@@ -54,6 +56,9 @@ def test_two_chamber_fmu_carries_on_within_the_pressure_bound(example):
     assert not any("Discard" in m or "domain" in m for m in r["messages"])
     x = survival._summary("diverge", {c: rec[c] for c in rec.dtype.names}, r["end_time"], DURATION, 0.0, par)
     assert x["finite"]
+    from test_survival import COND1_BOUND, deflection_bound
+    assert x["tau_max"] > 0 and 0 < x["excess_max"] <= deflection_bound(par, {**x, "case": "diverge:csplant:2:75"})
+    assert x["cond_max"] <= COND1_BOUND
     delta = np.sqrt(2 * par["gamma1"] * par["p_s"] * x["E_max"] / x["v_min"])
     assert par["p_atm"] - delta < x["p_min"] and x["p_max"] < par["p_s"] + delta, (x, delta)
     assert x["p_min"] > 0

@@ -47,7 +47,7 @@ FMU3 = ROOT / "dist" / "fmi3" / "StewartPneumatic.fmu"
 MODEL_ID = "StewartPneumatic"
 OK, WARNING, ERROR = 0, 1, 3
 U_VR, F_EXT_VR, M_EXT_VR, TIME_VR = 1, 7, 10, 0
-EI_VR0, N_EI = 367, 19
+EI_VR0, N_EI = 367, 31  # 3 per leg, the domain, 2 per leg for the joints (docs/model.md 7.3)
 U_NAMES = [f"u[{i}]" for i in range(1, 7)]
 
 
@@ -316,7 +316,7 @@ def scenario_voltages(fmu_path):
 def _saturated_step():
     """Legs 1, 2 at +-u_max, leg 4 commanded 2.5 u_max (saturated to u_max by the model) from
     0.05 s to 0.2 s, then closed; to 0.4 s. All six pistons break away, four stick and break away
-    again (20 events), four legs pass their joint-angle limit (warnings); inside the model's
+    again (20 events), four legs reach their joint stops (events); inside the model's
     domain (held on to 0.25 s, the load empties a chamber at 0.375 s)."""
     t = np.round(np.arange(0.0, 0.4 + 5e-4, 1e-3), 12)
     U = np.zeros((len(t), 6))
@@ -346,8 +346,8 @@ def test_same_results_as_fmi2(fmu_path, fmu3, request, case, fmi_type):
     n_stick = sum(bool(re.search(r"piston of leg \d sticks", x)) for _, _, x in ev3)
     # measured: 48 events (21 sticks) in the default scenario, 20 (7) in the saturated step
     assert n_ev >= (10 if case == "saturated_step" else 20) and n_stick >= 3, (n_ev, n_stick)
-    if case == "saturated_step":
-        assert sum("joint angle beyond its limit" in x for _, _, x in ev3) >= 3
+    if case == "saturated_step":   # four legs reach their joint stops (issue 28; earlier: the limits' warnings)
+        assert sum(bool(re.search(r"joint reaches its stop", x)) for _, _, x in ev3) >= 3
         assert np.max(np.abs(r3["leg[1].d"] - r3["leg[1].d"][0])) > 0.05  # it moved 5 cm and more
 
 

@@ -239,7 +239,7 @@ def test_event_indicators(case):
     ei = structure(case["root3"], 3)["EventIndicators"]
     assert len(ei) == n_ei == lay["n_event_indicators"]
     if case["name"] == "plant":
-        assert n_ei == 19   # the plant's stick-slip and end-stop events
+        assert n_ei == 31   # the plant's stick-slip, end-stop, domain and joint-stop events
     if n_ei == 0:
         assert lay["event_indicator_vr0"] is None
         return

@@ -203,7 +203,10 @@ def test_end_stop_warns_once_per_excursion(inst):
 
 
 def test_joint_angle_limit_warns_once_per_excursion(fmu_path):
+    """Without the joint stops (jointModel = 1) a limit is warned about once per excursion; with
+    them (the default) a joint beyond its limit is in contact, an event (tests/test_joint_stops.py)."""
     inst = Instance(fmu_path)
+    inst.fmu.setInteger([inst.vr["jointModel"]], [1])
     inst.initialize(params={"theta_A_max": 0.4})   # home legs lean about 0.5 rad
     warn = [m for m in inst.messages if m[0] == WARNING and "joint angle beyond its limit" in m[2]]
     assert len(warn) == 6                          # one per leg, logged when the excursion starts

@@ -33,7 +33,7 @@ def _fnv1a(data):
 
 
 class StateBuffer:
-    """A serialized FMU state as the FMU writes it (fmu_src/model_plant.c, format versions 1 to 4), with
+    """A serialized FMU state as the FMU writes it (fmu_src/model_plant.c, format versions 1 to 5), with
     the offsets of its fields, to forge one field and re-seal the checksum as a hostile host
     could (the format is documented in the sources)."""
 
@@ -43,17 +43,19 @@ class StateBuffer:
         if self.version in (1, 2):  # magic, version, length, n_params, n_states, type (2: + valveModel)
             n_par, n_x = struct.unpack_from("<II", self.b, 12)
             n_ipar, n_in, n_legs, hdr = self.version, 12, 6, 24
-        else:  # 3, 4: magic, version, length, type, sizes (params, int params, inputs, states, legs, solver)
+        else:  # 3 to 5: magic, version, length, type, sizes (params, int params, inputs, states, legs, solver)
             n_par, n_ipar, n_in, n_x, n_legs, n_sol = struct.unpack_from("<6I", self.b, 16)
             hdr = 40
         o, self.off = hdr, {}
+        # per leg: piston mode, end-stop flags, (5: the joint stops' flags,) the two warning flags
+        leg_ints = 7 if self.version >= 5 else 5
         layout = [("mode", 4), ("time", 8), ("params", 8 * n_par), ("int_params", 4 * n_ipar),
-                  ("inputs", 8 * n_in), ("legs", 20 * n_legs), ("x", 8 * n_x), ("fk_pose", 48),
+                  ("inputs", 8 * n_in), ("legs", 4 * leg_ints * n_legs), ("x", 8 * n_x), ("fk_pose", 48),
                   ("fk_valid", 4), ("init_valid", 4)]
-        if self.version == 4:  # + the solver parameters, cs.method and the integrator's carry
+        if self.version >= 4:  # + the solver parameters, cs.method and the integrator's carry
             layout += [("solver", 8 * n_sol), ("cs_method", 4), ("h_next", 8), ("active", 4), ("hold", 4),
                        ("expl_rhs", 4), ("backoff", 4), ("jac_valid", 4), ("jac_age", 4),
-                       ("jac_modes", 12 * n_legs), ("J", 8 * n_x * n_x)]
+                       ("jac_modes", 4 * (leg_ints - 2) * n_legs), ("J", 8 * n_x * n_x)]
         for name, size in layout:
             self.off[name] = o
             o += size
@@ -244,7 +246,7 @@ def _forge_jac_flag(buf, flag):
     struct.pack_into("<I", buf.b, 8, len(buf.b))
 
 
-# the Co-Simulation method and the integrator's carry (issue 9's fields, in format version 4)
+# the Co-Simulation method and the integrator's carry (issue 9's fields, in format versions 4 and 5)
 FORGED_CARRY = [
     ("cs.method 9", "auto", _set_field("cs_method", 9), "cs.method 9 is not one of 1..4"),
     ("NaN carried step", "auto", _set_field("h_next", float("nan"), True),
@@ -274,7 +276,7 @@ def test_forged_carry_of_a_serialized_state_is_refused_naming_it(fmu_path, name,
         a.step(1e-3)
     blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
     buf = StateBuffer(blob)
-    assert buf.version == 4
+    assert buf.version == 5
     if method == "implicit":  # there is a cached Jacobian to forge
         assert struct.unpack_from("<i", buf.b, buf.off["jac_valid"])[0] == 1
         assert len(buf.b) == buf.off["J"] + 8 * 30 * 30 + 4
@@ -285,12 +287,12 @@ def test_old_format_version_is_refused_naming_the_versions(fmu_path):
     a = _cs_running(fmu_path)
     buf = StateBuffer(a.fmu.serializeFMUstate(a.fmu.getFMUstate()))
     # 1: before valveModel; 2: before the integrator carry (issue 9) and the interface and sizes
-    # (issue 13); 3: either of the two alone
-    for old in (1, 2, 3):
+    # (issue 13); 3: either of the two alone; 4: before the joint stops' contact flags (issue 28)
+    for old in (1, 2, 3, 4):
         buf.set_i32(4, old)
         with pytest.raises(FMICallException):
             a.fmu.deSerializeFMUstate(buf.sealed())
-        assert f"format version {old} is not supported (this FMU reads and writes version 4 only)" in a.texts()[-1]
+        assert f"format version {old} is not supported (this FMU reads and writes version 5 only)" in a.texts()[-1]
     a.free()
 
 
@@ -410,19 +412,20 @@ def test_parameters_too_stiff_to_integrate_are_refused_naming_them(fmu_path, par
 
 
 def test_stiff_impact_step_is_bounded_in_model_evaluations(fmu_path):
-    """k_stop = 1e11 N/m (tau = 3.2e-6 s, accepted): valves 1 and 2 at +-10 V drive leg 1 into
-    its stop from t = 0.22 s, and the platform rebounds. A 1 ms step across an impact needs
-    16 000 to more than 20 000 model evaluations (CVODE with a new Jacobian every few steps; about
-    3 us each here) within its 3663-step budget: the work budget in evaluations
-    (SP_MAX_EVALS_PER_CALL = 20 000) stops the first that needs more (t = 0.268 s), with a curable
-    fmi2Discard that names the evaluations, and 0.25 ms steps carry it."""
+    """k_stop = 1e11 N/m (tau = 3.2e-6 s, accepted): valves 1 and 2 at +-10 V drive the pistons
+    into their end stops and the platform into its joint stops. A 1 ms step across an end-stop
+    impact needs 16 000 to more than 20 000 model evaluations (CVODE with a new Jacobian every few
+    steps; about 3 us each here) within its 3663-step budget: the work budget in evaluations
+    (SP_MAX_EVALS_PER_CALL = 20 000) stops the first that needs more (measured t = 0.455 s with the
+    joint stops; 0.268 s without them, when the platform, unheld, let leg 1 reach its end stop
+    sooner), with a curable fmi2Discard that names the evaluations, and 0.25 ms steps carry it."""
     a = CSInstance(fmu_path)
     a.initialize(params={"k_stop": 1e11}, inputs={"u[1]": 10.0, "u[2]": -10.0})
-    status, times, last_good = _step_until_discard(a, 1e-3, 300)
+    status, times, last_good = _step_until_discard(a, 1e-3, 600)
     assert status == DISCARD and max(times) < CALL_BOUND_S, times[-3:]
     msg = a.texts()[-1]
     assert "work budget exhausted" in msg and "model evaluations" in msg, msg
-    assert 0.2 < last_good < 0.3, last_good  # the impact, not the workspace edge at 0.45 s
+    assert 0.2 < last_good < 0.5, last_good  # the impact
     assert not a.fmu.getBooleanStatus(TERMINATED)
     a.time = last_good
     for _ in range(40):  # 10 ms past the point of the discard, at a quarter of the step

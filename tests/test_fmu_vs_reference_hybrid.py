@@ -125,8 +125,8 @@ def test_event_indicators_match_reference(fmu_path):
         u = rng.uniform(-5, 5, 6)
         inst.set_named(dict(zip(INPUT_NAMES, [*u, 0, 0, 0, 0, 0, 0])))
         inst.set_states(x)
-        zc = (ctypes.c_double * 19)()       # 18 of the modes, then z_dom (compared in
-        inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 19)   # test_fmu_vs_reference_valve)
+        zc = (ctypes.c_double * 31)()       # 18 of the modes, z_dom (compared in test_fmu_vs_reference_valve),
+        inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 31)   # then the joints' (test_fmu_vs_reference_joints)
         z = np.array(zc)[:18]
         zr = ref.event_indicators(P, x, u, (0, 0, 0), (0, 0, 0), modes)[:18]
         for k in range(3):

@@ -1,7 +1,7 @@
 """The two-chamber FMU (docs/model.md 8.5, dist/StewartPneumaticTwoChamber.fmu: 36 states, per
 leg p_p, p_n, x_pos, x_pos_dot, d, d_dot) against the independent Python reference
 (reference/two_chamber.py, written from docs/model.md): its interface, the initial state (and
-the default FMU's at t = 0), derivatives, flows, outputs and the 19 event indicators at random
+the default FMU's at t = 0), derivatives, flows, outputs and the 31 event indicators at random
 states with independent chamber pressures (reverse flow, sub-atmospheric chambers, the
 continuous extension below p_floor), the domain refusal, and trajectories on identical held
 inputs (ME through stewartpneumatic.simulate_held and fmpy.simulate_fmu ME + CS) with both
@@ -74,21 +74,21 @@ def random_state36(rng, P):
 
 
 def _indicators(inst):
-    zc = (ctypes.c_double * 19)()
-    inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 19)
+    zc = (ctypes.c_double * 31)()
+    inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 31)
     return np.array(zc)
 
 
 # ------------------------------------------------------------------------------- the interface
 def test_interface_is_the_default_fmus_with_two_pressure_states(two_chamber_fmu, fmu_path):
-    """modelIdentifier, ME + CS, 36 states in the order of 8.5 with their derivatives, 19 event
+    """modelIdentifier, ME + CS, 36 states in the order of 8.5 with their derivatives, 31 event
     indicators; the same inputs and parameters (names and start values: the reference's
     parameters are the default XML's) and outputs as the default FMU, plus leg[i].p_d."""
     from fmpy import read_model_description
     md = read_model_description(str(two_chamber_fmu))
     md0 = read_model_description(str(fmu_path))
     assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "StewartPneumaticTwoChamber"
-    assert md.numberOfContinuousStates == 36 and md.numberOfEventIndicators == 19
+    assert md.numberOfContinuousStates == 36 and md.numberOfEventIndicators == 31
     states = [d.variable.derivative.name for d in md.derivatives]
     assert states == tc.state_names()
     assert [d.variable.name for d in md.derivatives] == [f"der({n})" for n in states]
@@ -186,11 +186,12 @@ def test_derivatives_flows_and_outputs_match_reference(smooth_inst):
 
 
 def test_event_indicators_match_reference(two_chamber_fmu):
-    """The 19 indicators (7.3) at 100 random states in the initial modes (stick-slip: all stuck,
+    """The 31 indicators (7.3) at 100 random states in the initial modes (stick-slip: all stuck,
     no contact), pressures independent (_pressures), so that z_dom's minimum is sometimes
     min(p_p, p_n) of a chamber, sometimes a leg length, with p_p + p_n != 2 p_m (the
     fixed-mean z_dom of the same p_d would differ).  The bounds of the default FMU's test: each
-    kind within 1e-9 of its largest value, z_dom 1e-12 absolute (O(1), the same formula)."""
+    kind within 1e-9 of its largest value, z_dom 1e-12 absolute (O(1), the same formula); the
+    joints' within 1e-11 (the poses' forward-kinematics tolerance, test_fmu_vs_reference_joints)."""
     P = ref.load_params()
     inst = Instance(two_chamber_fmu)
     inst.initialize()
@@ -210,6 +211,7 @@ def test_event_indicators_match_reference(two_chamber_fmu):
             scale = np.max(np.abs(zr[k:18:3]))
             assert np.max(np.abs(z[k:18:3] - zr[k:18:3])) <= 1e-9 * scale, (k, z[k:18:3], zr[k:18:3])
         assert abs(z[18] - zr[18]) <= 1e-12, (z[18], zr[18], x.reshape(6, 6)[:, :2])
+        assert np.max(np.abs(z[19:] - zr[19:])) <= 1e-11, (z[19:], zr[19:])
         which.add(int(np.argmin(tc.domain_terms(P, x)) % 3))
         differs += abs(ref.domain_indicator(P, tc.to_pd(x)) - zr[18]) > 1e-3
     assert which >= {0, 1} and differs > 50

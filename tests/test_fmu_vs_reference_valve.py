@@ -1,6 +1,6 @@
 """The physical valve (docs/model.md 8, valveModel = 2, the default): the FMU (C) against the
 independent Python reference (reference/, written from docs/model.md alone): derivatives,
-flows and the 19 event indicators at random states, trajectories on identical held inputs
+flows and the 31 event indicators at random states, trajectories on identical held inputs
 (ME through stewartpneumatic.simulate_held, the exact-hold driver of the other comparisons),
 the pressures at saturation against their analytic limit, and the domain end (s. 11)."""
 import ctypes
@@ -98,11 +98,12 @@ def test_derivatives_and_flows_match_reference(inst):
 
 
 def test_event_indicators_match_reference(fmu_path):
-    """The 19 indicators (docs/model.md 7.3) at 100 random states in the initial modes (stuck,
+    """The 31 indicators (docs/model.md 7.3) at 100 random states in the initial modes (stuck,
     no contact), with the pressures of _pressure_draws so that z_dom's minimum is sometimes a
     chamber pressure, sometimes a leg length: each kind within 1e-9 of its largest value (the
     bound of the 18-indicator comparison, justified there); z_dom is O(1) and computed from the
-    same states by the same formula, so 1e-12 absolute."""
+    same states by the same formula, so 1e-12 absolute; the joints' within 1e-11 (the poses'
+    forward-kinematics tolerance, test_fmu_vs_reference_joints)."""
     P = ref.load_params()
     inst = Instance(fmu_path)
     inst.initialize()
@@ -117,11 +118,12 @@ def test_event_indicators_match_reference(fmu_path):
         u = rng.uniform(-5, 5, 6)
         inst.set_named(dict(zip(INPUT_NAMES, [*u, 0, 0, 0, 0, 0, 0])))
         inst.set_states(x)
-        zc = (ctypes.c_double * 19)()
-        inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 19)
+        zc = (ctypes.c_double * 31)()
+        inst.fmu.fmi2GetEventIndicators(inst.fmu.component, zc, 31)
         z = np.array(zc)
         zr = ref.event_indicators(P, x, u, (0, 0, 0), (0, 0, 0), modes)
-        assert zr.shape == (19,)
+        assert zr.shape == (31,)
+        assert np.max(np.abs(z[19:] - zr[19:])) <= 1e-11, (z[19:], zr[19:])
         for k in range(3):
             scale = np.max(np.abs(zr[k:18:3]))
             assert np.max(np.abs(z[k:18:3] - zr[k:18:3])) <= 1e-9 * scale, (k, z[k:18:3], zr[k:18:3])

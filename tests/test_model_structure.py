@@ -8,17 +8,25 @@ from fmpy import read_model_description
 from harness import INPUT_NAMES, Instance
 
 
-@pytest.mark.parametrize("friction_model", [1, 2])
-def test_declared_dependencies_are_the_observed_ones(fmu_path, friction_model):
+# the joint stops in contact (docs/model.md 6.1): every joint beyond a 0.3 rad limit at the tilted
+# pose below (the home pose's joints lean 0.51 rad), a soft stop so that the rods can hold it, and a
+# weak damper so that its moment stays positive at the random leg rates (no clamp: 6.1)
+CONTACT = {"theta_A_max": 0.3, "theta_B_max": 0.3, "k_joint": 300.0, "c_joint": 10.0}
+
+
+@pytest.mark.parametrize("friction_model,contact", [(1, False), (2, False), (1, True)])
+def test_declared_dependencies_are_the_observed_ones(fmu_path, friction_model, contact):
     """Smooth friction: declared == observed (but for F_fr, which depends on the applied force
-    only while stuck). Stick-slip, all pistons stuck (the initial modes):
-    observed is a subset (a stuck piston's acceleration is exactly 0, whatever the states), and
-    the discrete outputs leg[i].stuck depend on no continuous variable (they change at events)."""
+    only while stuck, and for the joint stops' moments M_A, M_B, which depend on the pose and
+    twist only in contact: with every joint on its stop they are equal too). Stick-slip, all
+    pistons stuck (the initial modes): observed is a subset (a stuck piston's acceleration is
+    exactly 0, whatever the states), and the discrete outputs leg[i].stuck depend on no continuous
+    variable (they change at events)."""
     md = read_model_description(str(fmu_path))
     inst = Instance(fmu_path)
     # a generic operating point: moving, deflected rods, pressures off equilibrium, tilted
     inst.fmu.setInteger([inst.vr["frictionModel"]], [friction_model])
-    inst.initialize(params={"pose0.gamma": 0.1, "pose0.beta": -0.05, "c_B[1]": 0.02})
+    inst.initialize(params={"pose0.gamma": 0.1, "pose0.beta": -0.05, "c_B[1]": 0.02, **(CONTACT if contact else {})})
     x0 = inst.states()
     rng = np.random.default_rng(7)
     x0[2::5] += rng.uniform(-0.05, 0.05, 6)
@@ -66,7 +74,8 @@ def test_declared_dependencies_are_the_observed_ones(fmu_path, friction_model):
     inst.set_named(dict(zip(INPUT_NAMES, u0)))
     for u, deps in unknowns:
         declared = {d.name for d in deps}
-        if friction_model == 1 and not u.name.endswith(".F_fr"):
+        in_contact_only = u.name.endswith((".M_A", ".M_B")) and not contact
+        if friction_model == 1 and not u.name.endswith(".F_fr") and not in_contact_only:
             assert observed[u.name] == declared, (u.name, sorted(observed[u.name] ^ declared))
         else:
             assert observed[u.name] <= declared, (u.name, sorted(observed[u.name] - declared))

@@ -97,7 +97,7 @@ def test_initial_modes_indicators_and_noop_event(P):
     F_app = ref.applied_forces(P, x0, m)
     assert np.max(np.abs(F_app)) < 1e-9
     g19 = ref.event_indicators(P, x0, np.zeros(6), np.zeros(3), np.zeros(3), m)
-    assert g19.shape == (19,) and ref.N_INDICATORS == 19
+    assert g19.shape == (31,) and ref.N_INDICATORS == 31          # 19 + 12 joint indicators (issue 28)
     assert g19[18] == ref.domain_indicator(P, x0) > 0.0          # z_dom (s. 7.3), inside
     g = g19[:18].reshape(6, 3)
     assert np.array_equal(g[:, 0], P["F_s0"] - np.abs(F_app))

@@ -324,7 +324,7 @@ def test_hybrid_wrappers_are_the_default_models_at_p_d():
         m = random_modes(rng, P)
         z6 = tc.event_indicators(P, x36, modes=m)
         z5 = ref.event_indicators(P, tc.to_pd(x36), modes=m)
-        assert z6.shape == (19,) and np.array_equal(z6[:18], z5[:18])
+        assert z6.shape == (31,) and np.array_equal(z6[:18], z5[:18])    # 19 + 12 joints (issue 28)
         pfloor, L = 0.01 * P["p_atm"], P["d_max"] - P["d_min"]
         want = min(np.min((np.minimum(X[:, PP], X[:, PN]) - pfloor) / P["p_atm"]),
                    np.min((X[:, D] - (P["d_min"] - 0.05 * L)) / L), np.min((P["d_max"] + 0.05 * L - X[:, D]) / L))

@@ -14,7 +14,10 @@ after 10 s the pressures have settled at p_s and p_atm (within 0.2 %).
 
 Both plant FMUs run the matrix: the default one and the two-chamber one (docs/model.md 8.5).
 With SP_SURVIVAL_T=10 the runs listed in ENDS end early instead, cleanly, at their documented
-reason (issue 20's decision, docs/validation.md)."""
+reason (docs/validation.md): on the default FMU the pressure floor of its fixed mean, on the
+two-chamber FMU none (the joint stops, issue 28, keep the platform inside its workspace). Every
+run, to its end: no joint beyond its limit by more than the stop's deflection under the largest
+load (deflection_bound), cond1(J) below COND1_BOUND."""
 import json
 import os
 import subprocess
@@ -25,6 +28,8 @@ import pytest
 from fmpy import read_model_description
 
 from conftest import ROOT
+
+import survival  # tests/survival.py (conftest puts tests/ on the path)
 
 SURVIVAL = ROOT / "tests" / "survival.py"
 HOLDS = [f"hold_{leg}{s}" for leg in ("all", 1, 2, 3, 4, 5, 6) for s in "+-"]
@@ -68,35 +73,59 @@ def _run(cases, timeout, plant="default"):
     return rows
 
 
-# Runs that end before SP_SURVIVAL_T = 10 s, cleanly, at a documented reason (issue 20's decision;
-# docs/validation.md): plant -> case -> what the FMU's last message must say (every string). The
-# default FMU: the dynamic overload of its fixed mean pressure (docs/model.md 8.4). The two-chamber
-# FMU carries those past the overload; the runs then walk the platform to the edge of its workspace
-# (no joint stops in the model: joints far beyond their limits, the leg Jacobian near-singular) and
-# end there, with the pose's conditioning and the joints beyond their limits, since when, named.
+# Runs that end before SP_SURVIVAL_T = 10 s, cleanly, at a documented reason (docs/validation.md):
+# plant -> case -> what the FMU's last message must say (every string). The default FMU: the dynamic
+# overload of its fixed mean pressure (docs/model.md 8.4). The two-chamber FMU carries every run to
+# its end: before the joint stops (issue 28) its runs past the overload walked the platform to the
+# edge of its workspace (joints far beyond their limits, the leg Jacobian near-singular) and ended
+# there; the stops hold the platform inside its workspace (every run reaches 10 s).
 PRESSURE = ("chamber pressure p_",)                          # the domain end at p_floor (model.md 11)
-EDGE = ("has cond1(J) = ", "joints beyond their limits: legs")  # the end's diagnosis (model_plant.c)
-KINEMATIC = ("forward kinematics did not converge",) + EDGE  # the edge of the workspace
 ENDS = {
-    "default": {"diverge:csplant:1": PRESSURE, "diverge:csplant:2": PRESSURE, "wrench:csplant:1": PRESSURE,
-                "wrench:fmpy-cs:2": KINEMATIC, "diverge:csplant:2:75": PRESSURE,
-                "diverge:csplant:2:100": PRESSURE, "diverge:csplant:2:250": PRESSURE},
-    # the same runs past the overload, to the workspace's edge (wrench:csplant:1: ARKODE's step
-    # collapses there, 1.7e-21 s, at cond1(J) 1.8e3 with joints at up to 2.85 rad)
-    "two": {"diverge:csplant:1": KINEMATIC, "diverge:csplant:2": KINEMATIC, "wrench:fmpy-cs:2": KINEMATIC,
-            "wrench:csplant:1": ("integration failed at",) + EDGE, "diverge:csplant:2:75": KINEMATIC,
-            "diverge:csplant:2:100": KINEMATIC, "diverge:csplant:2:250": KINEMATIC},
+    # (measured at SP_SURVIVAL_T=10: the diverging PID at 2.40 s (smooth), 2.45 s (stick-slip, CS and
+    # ME), with 25 / 50 / 200 kg at 0.90 / 0.36 / 0.41 s; the random runs with the wrench, which
+    # ended at the pressure floor or a singular pose before the joint stops, reach 10 s)
+    "default": {"diverge:csplant:1": PRESSURE, "diverge:csplant:2": PRESSURE, "diverge:csplant:2:75": PRESSURE,
+                "diverge:csplant:2:100": PRESSURE, "diverge:csplant:2:250": PRESSURE,
+                "diverge:plant:2": PRESSURE},
+    "two": {},
 }
+
+# cond1(J) of the leg Jacobian: no pose the joint stops allow (every joint within its limit plus
+# 0.03 rad, more than any run's deflection below; every leg length within [d_lo, d_hi]) has it
+# above 43.5 (the largest of 200 constrained maximisations from fixed-seed starts,
+# tests/test_joint_stops.py::test_the_stops_keep_the_mechanism_away_from_singular_poses, which
+# asserts that it stays below this bound); 21.7 at pose0. Without the stops the runs ended at
+# 1.8e3 to 1.2e5.
+COND1_BOUND = 50.0
+
+
+def deflection_bound(params, x):
+    """The most a joint may be beyond its limit in run x (docs/model.md 6.1): the stop's deflection
+    under the largest load the legs can exert, statically e_stat = (6 F_leg,max + m g + |F_ext| +
+    |M_ext| / r_B) d_hi / k_joint (every leg at its largest force A_pn max(p_s - p_atm, 2 p_m) +
+    F_s0, the weight, the wrench, at the largest lever d_hi), doubled for a load that comes
+    suddenly (a spring's peak under a step load), plus what an impact adds: the run's largest
+    kinetic energy E_max (x["E_max"]) absorbed by one stop alone, sqrt(2 E_max / k_joint)."""
+    P = params
+    stroke = P["d_max"] - P["d_min"]
+    d_hi = P["d_max"] + 0.05 * stroke
+    F_leg = P["A_pn"] * max(P["p_s"] - P["p_atm"], 2 * P["p_m"]) + P["F_s0"]
+    W = survival.WRENCH if x["case"].startswith("wrench") else np.zeros(6)
+    m = float(x["case"].split(":")[3]) if len(x["case"].split(":")) > 3 else 50.0
+    e_stat = (6 * F_leg + m * P["g"] + np.linalg.norm(W[:3]) + np.linalg.norm(W[3:]) / P["r_B"]) * d_hi / P["k_joint"]
+    return 2 * e_stat + np.sqrt(2 * x["E_max"] / P["k_joint"])
 
 
 def check_clean_end(x, plant):
     """An early end as the termination rule asks (docs/model.md 11): the FMU said why, once, and
-    that the simulation ends (fmi2Terminated); the run returned promptly with the results so far."""
+    that the simulation ends (Co-Simulation: fmi2Terminated; Model Exchange: terminateSimulation
+    from fmi2NewDiscreteStates); the run returned promptly with the results so far."""
     why = ENDS[plant].get(x["case"])
     assert why is not None, x
     last = x["messages"][-1]
-    assert "fmi2Terminated is true" in last and all(w in last for w in why), x
-    assert sum("fmi2Terminated is true" in m for m in x["messages"]) == 1, x
+    said = ("fmi2Terminated is true", "the FMU requests the end of the simulation")
+    assert any(s in last for s in said) and all(w in last for w in why), x
+    assert sum(any(s in m for s in said) for m in x["messages"]) == 1, x
     assert x["wall"] < 120, x
 
 
@@ -118,6 +147,10 @@ def test_survival_matrix(group, plant, params, fmu_path):
     for x in rows:
         # the pressures up to the end, for the runs that end early too
         assert x["finite"], x
+        # the joints (issue 28): no joint further beyond its limit than its stop yields under the
+        # largest load (deflection_bound), the mechanism well conditioned throughout
+        assert x["excess_max"] <= deflection_bound(params, x), (x["case"], x["excess_max"], deflection_bound(params, x))
+        assert x["cond_max"] <= COND1_BOUND, (x["case"], x["cond_max"])
         delta = np.sqrt(2 * g * p_s * x["E_max"] / x["v_min"])
         assert p_atm - delta < x["p_min"] and x["p_max"] < p_s + delta, (x, delta)
         assert x["p_min"] > 0
@@ -151,7 +184,8 @@ def test_wrench_is_inside_the_envelope(fmu_path):
 
 
 def test_workspace_edge_reason_names_the_joints_and_since_when(monkeypatch):
-    """The two-chamber FMU's diverging PID (stick-slip, 50 kg) ends at the edge of the workspace
+    """Without the joint stops (jointModel = 1, the limits only warned about: the model of earlier
+    versions) the two-chamber FMU's diverging PID (stick-slip, 50 kg) ends at the edge of the workspace
     (docs/model.md 11): the reason gives the last accepted pose's cond1(J), far above its value at
     pose0 (measured 2.29e4 against 21.7), and each joint beyond its limit with the time it was
     first seen there, which is the time of that leg's last joint-limit warning (the warnings come
@@ -161,7 +195,8 @@ def test_workspace_edge_reason_names_the_joints_and_since_when(monkeypatch):
     import survival
     monkeypatch.setattr(survival, "FMU", survival.PLANTS["two"])
     messages, ended = [], {}
-    _, t_end = survival.diverging_loop(4.0, {"frictionModel": 2, "m": 50.0}, "cs", messages, ended)
+    _, t_end = survival.diverging_loop(4.0, {"frictionModel": 2, "m": 50.0, "jointModel": 1}, "cs", messages,
+                                          ended)
     assert t_end < 4.0 and ended, t_end
     last = messages[-1]
     assert "fmi2Terminated is true" in last and "forward kinematics did not converge" in last, last

@@ -14,9 +14,9 @@
 
 /* The tests of the core model use the smooth friction law, no contact and the paper valve (its
  * closed-form p_d equation); the physical valve has tests of its own. */
-static const SP_IntParams SMOOTH = {SP_FRICTION_SMOOTH, SP_VALVE_PAPER};
-static const SP_IntParams STICK_SLIP = {SP_FRICTION_STICK_SLIP, SP_VALVE_PAPER};
-static const SP_Modes NO_MODES = {{0}, {0}, {0}};
+static const SP_IntParams SMOOTH = {SP_FRICTION_SMOOTH, SP_VALVE_PAPER, SP_JOINT_STOPS};
+static const SP_IntParams STICK_SLIP = {SP_FRICTION_STICK_SLIP, SP_VALVE_PAPER, SP_JOINT_STOPS};
+static const SP_Modes NO_MODES = {{0}, {0}, {0}, {0}, {0}};
 
 
 static void defaults(SP_Params *P, SP_Inputs *in) {
@@ -191,7 +191,7 @@ static void test_equilibrium(SP_Params P, SP_Inputs in, const char *label) {
     SP_Eval ev;
     double x[SP_NSTATES];
     sp_geometry(&P, &G);
-    SP_Status st = sp_initial_state(&P, &G, &in, x, &cache, &msg);
+    SP_Status st = sp_initial_state(&P, &SMOOTH, &G, &in, x, &cache, &msg);
     CHECK(st == SP_OK, "%s: initial state: %s", label, msg.text);
     if (st != SP_OK) return;
     st = sp_eval(&P, &SMOOTH, &G, &NO_MODES, &in, x, &cache, &ev, &msg);
@@ -212,7 +212,7 @@ static void test_pneumatics_eq61(SP_Params P, SP_Inputs in) {
     SP_Eval ev;
     double x[SP_NSTATES];
     sp_geometry(&P, &G);
-    sp_initial_state(&P, &G, &in, x, &cache, &msg);
+    sp_initial_state(&P, &SMOOTH, &G, &in, x, &cache, &msg);
     x[SP_IDX(2, SP_K_X_POS_DOT)] = 0.05;
     x[SP_IDX(2, SP_K_P_D)] = 1.5e5;
     in.u[2] = 14.0; /* saturates at u_max */
@@ -253,7 +253,7 @@ static void test_domain(SP_Params P, SP_Inputs in) {
     SP_Eval ev;
     double x[SP_NSTATES];
     sp_geometry(&P, &G);
-    sp_initial_state(&P, &G, &in, x, &cache, &msg);
+    sp_initial_state(&P, &SMOOTH, &G, &in, x, &cache, &msg);
     double y[SP_NSTATES];
     memcpy(y, x, sizeof y);
     y[SP_IDX(3, SP_K_P_D)] = 2.5 * P.p_m; /* p_n < 0 */
@@ -264,7 +264,7 @@ static void test_domain(SP_Params P, SP_Inputs in) {
     /* pose0 unreachable: far above the workspace */
     SP_Params Q = P;
     Q.pose0[2] = 1.2;
-    CHECK(sp_initial_state(&Q, &G, &in, x, &cache, &msg) == SP_UNREACHABLE && strstr(msg.text, "leg 1"), "%s", msg.text);
+    CHECK(sp_initial_state(&Q, &SMOOTH, &G, &in, x, &cache, &msg) == SP_UNREACHABLE && strstr(msg.text, "leg 1"), "%s", msg.text);
 }
 
 static void test_stick_slip(SP_Params P, SP_Inputs in) {
@@ -277,8 +277,11 @@ static void test_stick_slip(SP_Params P, SP_Inputs in) {
     double x[SP_NSTATES];
     int changed = 0;
     sp_geometry(&P, &G);
-    sp_initial_state(&P, &G, &in, x, &cache, &msg);
-    sp_initial_modes(&P, &STICK_SLIP, x, &M);
+    sp_initial_state(&P, &SMOOTH, &G, &in, x, &cache, &msg);
+    SP_JointKin jk;
+    SP_FKCache c0 = cache;
+    CHECK(sp_joint_kin(&P, &G, x, &c0, &jk, &msg) == SP_OK, "%s", msg.text);
+    sp_initial_modes(&P, &STICK_SLIP, &G, x, &jk, &M);
     for (int i = 0; i < 6; i++)
         CHECK(M.slip[i] == 0 && !M.lower[i] && !M.upper[i], "leg %d not stuck at equilibrium", i + 1);
     /* stuck: x_pos_ddot exactly 0, indicator F_s0 - |F_app| with F_app = A dp */
@@ -288,10 +291,10 @@ static void test_stick_slip(SP_Params P, SP_Inputs in) {
     /* F_app = A dp up to the rounding of the equilibrium forces ~1e2 N (1e-10 N) */
     CHECK(fabs(ev.F_app[1] - P.A_pn * 1e4) < 1e-9, "F_app %.12g vs %.12g", ev.F_app[1], P.A_pn * 1e4);
     CHECK(fabs(ev.z[3] - (P.F_s0 - P.A_pn * 1e4)) < 1e-9, "stuck indicator %g", ev.z[3]);
-    CHECK(sp_update_modes(&P, &STICK_SLIP, x, &M, ch, &changed) == 0, "mode change below F_s0");
+    CHECK(sp_update_modes(&P, &STICK_SLIP, &G, x, &jk, &M, ch, &changed) == 0, "mode change below F_s0");
     /* breakaway: beyond F_s0 (30 N = 23.9 kPa) it slips in the force's direction */
     x[SP_IDX(1, SP_K_P_D)] -= 1e4 + 3e4;
-    int n = sp_update_modes(&P, &STICK_SLIP, x, &M, ch, &changed);
+    int n = sp_update_modes(&P, &STICK_SLIP, &G, x, &jk, &M, ch, &changed);
     CHECK(n == 1 && ch[0].kind == SP_EV_BREAKAWAY && M.slip[1] == -1 && !changed, "breakaway: n %d slip %d", n, M.slip[1]);
     /* slipping: Coulomb + viscous friction with the mode's sign */
     x[SP_IDX(1, SP_K_X_POS_DOT)] = -0.01;
@@ -305,25 +308,25 @@ static void test_stick_slip(SP_Params P, SP_Inputs in) {
     x[SP_IDX(1, SP_K_P_D)] += 3e4; /* back near equilibrium: |F_app| < F_s0 */
     x[SP_IDX(1, SP_K_X_POS_DOT)] = 1e-12;
     changed = 0;
-    n = sp_update_modes(&P, &STICK_SLIP, x, &M, ch, &changed);
+    n = sp_update_modes(&P, &STICK_SLIP, &G, x, &jk, &M, ch, &changed);
     CHECK(n == 1 && ch[0].kind == SP_EV_STICK && M.slip[1] == 0 && changed && x[SP_IDX(1, SP_K_X_POS_DOT)] == 0.0,
           "stick: n %d slip %d changed %d", n, M.slip[1], changed);
     /* a reversal with a large force passes through zero velocity without sticking */
     M.slip[1] = 1;
     x[SP_IDX(1, SP_K_X_POS_DOT)] = -1e-12;
     x[SP_IDX(1, SP_K_P_D)] -= 5e4; /* F_app about -63 N */
-    n = sp_update_modes(&P, &STICK_SLIP, x, &M, ch, &changed);
+    n = sp_update_modes(&P, &STICK_SLIP, &G, x, &jk, &M, ch, &changed);
     CHECK(n == 1 && ch[0].kind == SP_EV_REVERSAL && M.slip[1] == -1, "reversal: n %d slip %d", n, M.slip[1]);
     /* contact flags: entering below 0, leaving above; velocity decides at exactly 0 */
     x[SP_IDX(4, SP_K_X_POS)] = -1e-9;
-    n = sp_update_modes(&P, &SMOOTH, x, &M, ch, &changed);
+    n = sp_update_modes(&P, &SMOOTH, &G, x, &jk, &M, ch, &changed);
     CHECK(M.lower[4] && n == 1 && ch[0].kind == SP_EV_LOWER_ON, "lower contact on");
     x[SP_IDX(4, SP_K_X_POS)] = 0.0;
     x[SP_IDX(4, SP_K_X_POS_DOT)] = 0.1;
-    n = sp_update_modes(&P, &SMOOTH, x, &M, ch, &changed);
+    n = sp_update_modes(&P, &SMOOTH, &G, x, &jk, &M, ch, &changed);
     CHECK(!M.lower[4] && n == 1 && ch[0].kind == SP_EV_LOWER_OFF, "lower contact off");
     x[SP_IDX(4, SP_K_X_POS)] = P.d_max - P.d_min + 1e-9;
-    n = sp_update_modes(&P, &SMOOTH, x, &M, ch, &changed);
+    n = sp_update_modes(&P, &SMOOTH, &G, x, &jk, &M, ch, &changed);
     CHECK(M.upper[4] && n == 1 && ch[0].kind == SP_EV_UPPER_ON, "upper contact on");
     /* the end-stop force acts only with the flag set: without it, a penetrating piston feels none */
     SP_Modes none = M;
@@ -342,9 +345,11 @@ static void test_indicators_and_rhs_eval(SP_Params P, SP_Inputs in) {
     SP_Msg msg;
     double x0[SP_NSTATES];
     sp_geometry(&P, &G);
-    CHECK(sp_initial_state(&P, &G, &in, x0, &cache, &msg) == SP_OK, "%s", msg.text);
-    const SP_IntParams IPS[4] = {{SP_FRICTION_SMOOTH, SP_VALVE_PAPER}, {SP_FRICTION_STICK_SLIP, SP_VALVE_PAPER},
-                                 {SP_FRICTION_SMOOTH, SP_VALVE_PHYSICAL}, {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL}};
+    CHECK(sp_initial_state(&P, &SMOOTH, &G, &in, x0, &cache, &msg) == SP_OK, "%s", msg.text);
+    const SP_IntParams IPS[4] = {{SP_FRICTION_SMOOTH, SP_VALVE_PAPER, SP_JOINT_STOPS},
+                                 {SP_FRICTION_STICK_SLIP, SP_VALVE_PAPER, SP_JOINT_FREE},
+                                 {SP_FRICTION_SMOOTH, SP_VALVE_PHYSICAL, SP_JOINT_FREE},
+                                 {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL, SP_JOINT_STOPS}};
     for (int trial = 0; trial < 200; trial++) {
         const SP_IntParams *IP = &IPS[trial % 4];
         double x[SP_NSTATES];
@@ -353,6 +358,8 @@ static void test_indicators_and_rhs_eval(SP_Params P, SP_Inputs in) {
             M.slip[i] = (int)urand(0, 3) - 1;
             M.lower[i] = urand(0, 1) < 0.2;
             M.upper[i] = urand(0, 1) < 0.2;
+            M.joint_A[i] = urand(0, 1) < 0.3; /* in contact at a pose inside the limit: the clamp */
+            M.joint_B[i] = urand(0, 1) < 0.3;
             in.u[i] = urand(-3, 3);
         }
         for (int k = 0; k < SP_NSTATES; k++) {
@@ -364,7 +371,7 @@ static void test_indicators_and_rhs_eval(SP_Params P, SP_Inputs in) {
         double z[SP_NEVENTS];
         SP_Status s1 = sp_eval(&P, IP, &G, &M, &in, x, &c1, &e1, &msg);
         SP_Status s2 = sp_eval_rhs(&P, IP, &G, &M, &in, x, &c2, &e2, &msg);
-        sp_indicators(&P, IP, &M, x, z);
+        sp_indicators(&P, IP, &G, &M, x, &e1.jk, z);
         CHECK(s1 == SP_OK && s2 == SP_OK, "trial %d: eval %d / %d: %s", trial, s1, s2, msg.text);
         CHECK(memcmp(z, e1.z, sizeof z) == 0, "trial %d: sp_indicators differs from sp_eval's z", trial);
         CHECK(memcmp(e1.dx, e2.dx, sizeof e1.dx) == 0 && memcmp(e1.out.pose, e2.out.pose, sizeof e1.out.pose) == 0 &&
@@ -384,12 +391,12 @@ static void test_nonfinite_refused(SP_Params P, SP_Inputs in) {
     SP_Geometry G;
     SP_FKCache cache = {0};
     SP_Msg msg;
-    SP_Modes M = {{1, 1, 1, 1, 1, 1}, {0}, {0}};
+    SP_Modes M = {{1, 1, 1, 1, 1, 1}, {0}, {0}, {0}, {0}};
     SP_Eval ev;
     double x0[SP_NSTATES];
     sp_geometry(&P, &G);
-    CHECK(sp_initial_state(&P, &G, &in, x0, &cache, &msg) == SP_OK, "%s", msg.text);
-    const SP_IntParams IP = {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL};
+    CHECK(sp_initial_state(&P, &SMOOTH, &G, &in, x0, &cache, &msg) == SP_OK, "%s", msg.text);
+    const SP_IntParams IP = {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL, SP_JOINT_STOPS};
     static const char *const NAMES[5] = {"p_d", "x_pos", "x_pos_dot", "d", "d_dot"};
     const double bad[3] = {NAN, INFINITY, -INFINITY};
     for (int k = 0; k < SP_NSTATES; k++) {
@@ -410,7 +417,7 @@ static void test_nonfinite_refused(SP_Params P, SP_Inputs in) {
 
 /* The ISO 6358 orifice and the 5/3 valve (docs/model.md 8.1-8.2). */
 static void test_valve(const SP_Params *P) {
-    const SP_IntParams PHYS = {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL};
+    const SP_IntParams PHYS = {SP_FRICTION_STICK_SLIP, SP_VALVE_PHYSICAL, SP_JOINT_STOPS};
     double K = P->C_v * P->rho_0 * sqrt(P->T_0 / P->T_s), p1 = 6e5;
     /* choked at and below b_cr: K p_up, independent of the downstream pressure (exact) */
     CHECK(sp_orifice_flow(P, p1, 0.1 * p1) == K * p1, "choked flow");
@@ -446,6 +453,143 @@ static void test_valve(const SP_Params *P) {
     CHECK(mp < 0 && mn > 0 && ms < 0, "reverse flows beyond the saturation pressures");
 }
 
+/* The joint stops (docs/model.md 6.1) at a pose where every joint is beyond its limit (the limits
+ * set below the home pose's joint angles, about 0.5 rad): the wrench sp_joint_stops adds is minus
+ * the gradient of the stops' potential V = sum 1/2 k_joint e^2, by central differences of V over
+ * a translation and a rotation of the platform (p, R perturbed directly, no Euler angles); its
+ * forces have no axial part; the damper's moment follows the angle's rate; the initial state at
+ * such a pose0 is an equilibrium held partly by the stops; indicators and flags follow the angles. */
+static double stop_potential(const SP_Params *P, const SP_Geometry *G, const double p[3], const double R[3][3]) {
+    double V = 0.0;
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double Rb[3], D[3];
+        sp_matvec3(R, G->b[i], Rb);
+        for (int c = 0; c < 3; c++) D[c] = p[c] + Rb[c] - G->a[i][c];
+        double d = sqrt(sp_dot(D, D));
+        double cA = D[2] / d, cB = (R[0][2] * D[0] + R[1][2] * D[1] + R[2][2] * D[2]) / d;
+        double eA = acos(cA) - P->theta_A_max, eB = acos(cB) - P->theta_B_max;
+        if (eA > 0) V += 0.5 * P->k_joint * eA * eA;
+        if (eB > 0) V += 0.5 * P->k_joint * eB * eB;
+    }
+    return V;
+}
+
+static void rotate_about(const double R[3][3], int axis, double ang, double out[3][3]) {
+    /* out = Rot(axis, ang) R, a rotation about a base axis */
+    double Q[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    int a = (axis + 1) % 3, b = (axis + 2) % 3;
+    Q[a][a] = cos(ang), Q[a][b] = -sin(ang), Q[b][a] = sin(ang), Q[b][b] = cos(ang);
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) out[r][c] = Q[r][0] * R[0][c] + Q[r][1] * R[1][c] + Q[r][2] * R[2][c];
+}
+
+static void test_joint_stops(SP_Params P, SP_Inputs in) {
+    const SP_IntParams IP = {SP_FRICTION_SMOOTH, SP_VALVE_PHYSICAL, SP_JOINT_STOPS};
+    P.theta_A_max = 0.40;
+    P.theta_B_max = 0.45;
+    SP_Geometry G;
+    sp_geometry(&P, &G);
+    const double pose[6] = {0.004, -0.003, 0.6, 0.01, 0.02, -0.015};
+    SP_Kin K;
+    sp_ik(&G, pose, &K);
+    SP_JointKin jk;
+    SP_Modes M;
+    memset(&M, 0, sizeof M);
+    double W[6] = {0, 0, 0, 0, 0, 0}, M_A[6], M_B[6];
+    double x[SP_NSTATES]; /* a state at the pose, at rest */
+    memset(x, 0, sizeof x);
+    for (int i = 0; i < SP_NLEGS; i++) x[SP_IDX(i, SP_K_D)] = K.d[i];
+    SP_FKCache cache = {0};
+    memcpy(cache.pose, pose, sizeof cache.pose);
+    cache.valid = 1;
+    SP_Msg msg;
+    CHECK(sp_joint_kin(&P, &G, x, &cache, &jk, &msg) == SP_OK, "%s", msg.text);
+    SP_ModeChange ch[SP_MAX_CHANGES];
+    int changed = 0;
+    int n = sp_update_modes(&P, &IP, &G, x, &jk, &M, ch, &changed);
+    int all = 1;
+    for (int i = 0; i < SP_NLEGS; i++) all &= M.joint_A[i] && M.joint_B[i];
+    CHECK(all && n == 12 && !changed, "every joint beyond its limit is in contact (%d changes)", n);
+    CHECK(ch[0].kind == SP_EV_JOINT_A_ON && ch[1].kind == SP_EV_JOINT_B_ON, "the changes are the joints'");
+    double z[SP_NEVENTS];
+    sp_indicators(&P, &IP, &G, &M, x, &jk, z);
+    for (int i = 0; i < SP_NLEGS; i++)
+        CHECK(z[SP_EV_JOINT0 + 2 * i] > 0 && z[SP_EV_JOINT0 + 2 * i + 1] > 0, "leg %d: contact indicators positive", i + 1);
+    sp_joint_stops(&P, &IP, &M, &K, K.d, &jk, W, M_A, M_B);
+    /* -grad V by central differences, steps of 1e-6 m and 1e-6 rad: V is smooth here (every joint
+     * at least 0.05 rad beyond its limit), the truncation error is ~ h^2 V''' ~ 1e-7 of the force and
+     * the rounding ~ eps V / h ~ 1e-9 of it: bound 1e-6 of the largest component */
+    const double h = 1e-6, p0[3] = {pose[0], pose[1], pose[2]};
+    double g[6], scale = 0;
+    for (int k = 0; k < 3; k++) {
+        double pp[3] = {p0[0], p0[1], p0[2]}, pm[3] = {p0[0], p0[1], p0[2]};
+        pp[k] += h, pm[k] -= h;
+        g[k] = -(stop_potential(&P, &G, pp, K.R) - stop_potential(&P, &G, pm, K.R)) / (2 * h);
+        double Rp[3][3], Rm[3][3];
+        rotate_about(K.R, k, h, Rp);
+        rotate_about(K.R, k, -h, Rm);
+        g[3 + k] = -(stop_potential(&P, &G, p0, Rp) - stop_potential(&P, &G, p0, Rm)) / (2 * h);
+    }
+    for (int k = 0; k < 6; k++) scale = fmax(scale, fabs(g[k]));
+    CHECK(scale > 1e3, "the stops push (|grad V| = %g)", scale);
+    for (int k = 0; k < 6; k++)
+        CHECK(fabs(W[k] - g[k]) <= 1e-6 * scale, "stop wrench %d: %.12g vs -dV %.12g", k, W[k], g[k]);
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double eA = acos(jk.c_A[i]) - P.theta_A_max;
+        CHECK(fabs(M_A[i] - P.k_joint * eA) <= 1e-9 * M_A[i], "leg %d: tau_A = k e at rest", i + 1);
+    }
+    /* one joint alone: its force on the platform has no axial part */
+    SP_Modes one;
+    memset(&one, 0, sizeof one);
+    one.joint_A[2] = 1;
+    double W1[6] = {0, 0, 0, 0, 0, 0};
+    sp_joint_stops(&P, &IP, &one, &K, K.d, &jk, W1, M_A, M_B);
+    CHECK(fabs(sp_dot(W1, K.s[2])) <= 1e-12 * sqrt(sp_dot(W1, W1)) && sp_dot(W1, W1) > 0, "axial part of the force");
+    /* the damper: with a rate the moment grows by c_joint e_dot */
+    jk.c_A_dot[2] = -0.1; /* the angle grows at 0.1 / sin(theta) rad/s */
+    double W2[6] = {0, 0, 0, 0, 0, 0}, MA2[6], MB2[6];
+    sp_joint_stops(&P, &IP, &one, &K, K.d, &jk, W2, MA2, MB2);
+    double sn = sqrt(1 - jk.c_A[2] * jk.c_A[2]);
+    CHECK(fabs(MA2[2] - M_A[2] - P.c_joint * 0.1 / sn) <= 1e-9 * MA2[2], "damper: %g vs %g", MA2[2] - M_A[2],
+          P.c_joint * 0.1 / sn);
+    /* jointModel = free: no wrench, indicators 1 */
+    const SP_IntParams FREE = {SP_FRICTION_SMOOTH, SP_VALVE_PHYSICAL, SP_JOINT_FREE};
+    double W3[6] = {0, 0, 0, 0, 0, 0};
+    sp_joint_stops(&P, &FREE, &M, &K, K.d, &jk, W3, MA2, MB2);
+    sp_indicators(&P, &FREE, &G, &M, x, NULL, z);
+    CHECK(W3[0] == 0 && W3[5] == 0 && MA2[0] == 0 && z[SP_EV_JOINT0] == 1.0 && z[SP_NEVENTS - 1] == 1.0, "free joints");
+    /* the joint indicators need the kinematics: NULL with the stops is not finite, and refused */
+    sp_indicators(&P, &IP, &G, &M, x, NULL, z);
+    CHECK(sp_check_indicators(z, &msg) == SP_DOMAIN, "joint indicators without kinematics");
+    /* pose0 beyond the limits: the initial state is an equilibrium held partly by the stops (the
+     * limits 2e-4 rad below the pose's smallest angles: stop moments ~100 N.m, which the chambers
+     * can balance; 0.05 rad would need 30 kN.m) */
+    static const double home[6] = {0, 0, 0.6, 0, 0, 0}; /* every leg's angles alike by symmetry */
+    memcpy(P.pose0, home, sizeof P.pose0);
+    sp_ik(&G, home, &K);
+    double minA = 10, minB = 10;
+    for (int i = 0; i < SP_NLEGS; i++) {
+        double nB = K.R[0][2] * K.s[i][0] + K.R[1][2] * K.s[i][1] + K.R[2][2] * K.s[i][2];
+        minA = fmin(minA, acos(K.s[i][2])), minB = fmin(minB, acos(nB));
+    }
+    P.theta_A_max = minA - 2e-4;
+    P.theta_B_max = minB - 2e-4;
+    sp_geometry(&P, &G);
+    double x0[SP_NSTATES];
+    SP_FKCache c0 = {0};
+    CHECK(sp_initial_state(&P, &IP, &G, &in, x0, &c0, &msg) == SP_OK, "%s", msg.text);
+    SP_FKCache c1 = c0;
+    CHECK(sp_joint_kin(&P, &G, x0, &c1, &jk, &msg) == SP_OK, "%s", msg.text);
+    sp_initial_modes(&P, &IP, &G, x0, &jk, &M);
+    SP_Eval ev;
+    CHECK(sp_eval(&P, &IP, &G, &M, &in, x0, &c0, &ev, &msg) == SP_OK, "%s", msg.text);
+    double worst = 0;
+    for (int k = 0; k < SP_NSTATES; k++) worst = fmax(worst, fabs(ev.dx[k]));
+    /* the rounding of forces ~1e3 N on the pistons' 1 kg and the platform's 50 kg: ~1e-9 */
+    CHECK(worst < 1e-8, "at rest on the stops: largest derivative %g", worst);
+    CHECK(ev.out.M_A[0] > 0 && ev.out.M_B[0] > 0, "the stops carry at rest");
+}
+
 int main(void) {
     SP_Params P;
     SP_Inputs in;
@@ -476,5 +620,6 @@ int main(void) {
     test_stick_slip(P, in);
     test_indicators_and_rhs_eval(P, in);
     test_nonfinite_refused(P, in);
+    test_joint_stops(P, in);
     return check_summary();
 }
